@@ -61,6 +61,9 @@ fn params(panels: usize) -> FluidParams {
     case.fluid.density = RHO;
     case.fluid.stream_velocity = [U, 0.0];
     case.wake.kernel = KernelKind::Gaussian;
+    // The classical plate theories are met at U dt = h by the pressure loads (the vortex-force loads, the
+    // swimmer's default, are 4-8% off there: README, "Load model").
+    case.fluid.load_model = swimfsi::fluid::LoadModel::Pressure;
     // A core well inside the last panel's quarter, so that the kernel does not blunt the near wake.
     case.wake.core_radius = 0.1 * CHORD / panels as f64;
     FluidParams::from_case(&case)
@@ -618,7 +621,7 @@ fn driver_writes_timeseries_and_summary() {
     let dir = std::env::temp_dir().join(format!("swimfsi-fluid-test-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let case = dir.join("case.toml");
-    let text = "[fluid]\ndensity = 1.0\nstream_velocity = [1.0, 0.0]\n[wake]\ncore_radius = 0.005\n\
+    let text = "[fluid]\ndensity = 1.0\nstream_velocity = [1.0, 0.0]\nload_model = \"pressure\"\n[wake]\ncore_radius = 0.005\n\
                 [plate]\nmotion = \"impulsive\"\nangle_of_attack = 0.05\nsteps = 100\n";
     std::fs::write(&case, text).unwrap();
     let out = dir.join("out");

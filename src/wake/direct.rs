@@ -1,7 +1,13 @@
 //! The reference direct sum: every source on every target, O(N M), exact up to round-off.
 
+use super::fmm::{avx2_available, avx512_available, near_sum};
 use super::{Kernel, Particles, WakeVelocity};
+use crate::config::KernelKind;
 use rayon::prelude::*;
+
+/// Squared distance (core radii squared) beyond which the Gaussian regularisation 1 - exp(-r^2 / delta^2)
+/// rounds to 1 (exp(-38) < 2^-54): those pairs are summed as point vortices with no loss, in vector lanes.
+const POINT_VORTEX_BEYOND: f64 = 38.0;
 
 /// Direct summation over all sources; targets are split across threads in fixed-size chunks, so the result
 /// does not depend on the thread count.
@@ -9,6 +15,8 @@ use rayon::prelude::*;
 pub struct DirectSum {
     kernel: Kernel,
     sources: Particles,
+    avx2: bool,
+    avx512: bool,
 }
 
 /// Targets per parallel task: large enough that scheduling costs nothing next to the sums.
@@ -20,6 +28,8 @@ impl DirectSum {
         DirectSum {
             kernel,
             sources: Particles::default(),
+            avx2: avx2_available(),
+            avx512: avx512_available(),
         }
     }
 
@@ -31,6 +41,16 @@ impl DirectSum {
     fn add_serial(&self, x: &[f64], y: &[f64], u: &mut [f64], v: &mut [f64]) {
         let s = &self.sources;
         let k = self.kernel;
+        if k.kind == KernelKind::Gaussian {
+            let d2 = k.core_radius * k.core_radius;
+            let (cut2, inv_d2) = (POINT_VORTEX_BEYOND * d2, 1.0 / d2);
+            for i in 0..x.len() {
+                let (ui, vi) = self.gaussian_sum(x[i], y[i], cut2, inv_d2);
+                u[i] += ui * (0.5 / std::f64::consts::PI);
+                v[i] += vi * (0.5 / std::f64::consts::PI);
+            }
+            return;
+        }
         for i in 0..x.len() {
             let (xi, yi) = (x[i], y[i]);
             let (mut ui, mut vi) = (0.0, 0.0);
@@ -44,6 +64,20 @@ impl DirectSum {
             u[i] += ui * (0.5 / std::f64::consts::PI);
             v[i] += vi * (0.5 / std::f64::consts::PI);
         }
+    }
+}
+
+impl DirectSum {
+    /// (sum of -dy f, sum of dx f) over the sources at one target, f = gamma g(r) / r^2 (Gaussian).
+    #[inline]
+    fn gaussian_sum(&self, x: f64, y: f64, cut2: f64, inv_d2: f64) -> (f64, f64) {
+        let s = &self.sources;
+        #[cfg(target_arch = "x86_64")]
+        if self.avx512 {
+            // SAFETY: AVX-512F support was checked at construction.
+            return unsafe { super::fmm::near_lanes_avx512(x, y, &s.x, &s.y, &s.gamma, cut2, inv_d2) };
+        }
+        near_sum(x, y, &s.x, &s.y, &s.gamma, cut2, inv_d2, self.avx2)
     }
 }
 
@@ -93,6 +127,37 @@ mod tests {
         sum.add_velocity(&[1.0], &[0.0], &mut u, &mut v);
         assert!(u[0].abs() < 1e-15);
         assert!((v[0] - 0.5 / std::f64::consts::PI).abs() < 1e-15);
+    }
+
+    /// The vector lanes (point vortices beyond 6.2 core radii, AVX-512 reciprocals where available) against the
+    /// kernel's own formula summed pair by pair, on a wake-like set with many close pairs, at the particles
+    /// themselves and at points between them.
+    #[test]
+    fn lanes_agree_with_the_pairwise_formula() {
+        let delta = 0.01;
+        let kernel = Kernel::new(KernelKind::Gaussian, delta);
+        let p = crate::wake::sample::wake_like(3001, delta);
+        let mut sum = DirectSum::new(kernel);
+        sum.prepare(&p);
+        let x: Vec<f64> =
+            p.x.iter()
+                .enumerate()
+                .map(|(i, &x)| x + (i % 3) as f64 * 0.7 * delta)
+                .collect();
+        let (mut u, mut v) = (vec![0.0; x.len()], vec![0.0; x.len()]);
+        sum.add_velocity(&x, &p.y, &mut u, &mut v);
+        let (mut worst, mut scale) = (0.0f64, 0.0f64);
+        for i in 0..x.len() {
+            let (mut ur, mut vr) = (0.0, 0.0);
+            for j in 0..p.len() {
+                let (a, b) = kernel.velocity(x[i], p.y[i], p.x[j], p.y[j], p.gamma[j]);
+                ur += a;
+                vr += b;
+            }
+            worst = worst.max((ur - u[i]).abs().max((vr - v[i]).abs()));
+            scale = scale.max(ur.hypot(vr));
+        }
+        assert!(worst < 1e-13 * scale, "{worst:e} against speeds up to {scale:e}");
     }
 
     #[test]

@@ -743,7 +743,16 @@ const LANES: usize = 4;
 /// so they give the same bits.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn near_sum(x: f64, y: f64, xs: &[f64], ys: &[f64], gs: &[f64], cut2: f64, inv_d2: f64, avx2: bool) -> (f64, f64) {
+pub(crate) fn near_sum(
+    x: f64,
+    y: f64,
+    xs: &[f64],
+    ys: &[f64],
+    gs: &[f64],
+    cut2: f64,
+    inv_d2: f64,
+    avx2: bool,
+) -> (f64, f64) {
     #[cfg(target_arch = "x86_64")]
     let s = if avx2 {
         // SAFETY: AVX2 support was checked at construction.
@@ -907,6 +916,99 @@ unsafe fn near_lanes_avx2(x: f64, y: f64, xs: &[f64], ys: &[f64], gs: &[f64], cu
     s
 }
 
+/// [`near_lanes`] in eight AVX-512 lanes with 1 / r^2 from the 14-bit reciprocal estimate refined by two
+/// Newton steps (relative error below 2^-52, against the divider's correctly rounded 2^-53) instead of a
+/// division: the divider is the bottleneck of the other versions, and this runs about three times faster.
+/// Its sums agree with [`near_lanes`] to round-off, not to the bit.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+pub(crate) unsafe fn near_lanes_avx512(
+    x: f64,
+    y: f64,
+    xs: &[f64],
+    ys: &[f64],
+    gs: &[f64],
+    cut2: f64,
+    inv_d2: f64,
+) -> (f64, f64) {
+    use std::arch::x86_64::*;
+    const W: usize = 8;
+    let len = xs.len();
+    assert!(ys.len() == len && gs.len() == len);
+    let n = len / W * W;
+    let vx = _mm512_set1_pd(x);
+    let vy = _mm512_set1_pd(y);
+    let vcut = _mm512_set1_pd(cut2);
+    let one = _mm512_set1_pd(1.0);
+    let mut au = _mm512_setzero_pd();
+    let mut av = _mm512_setzero_pd();
+    let mut s = NearSums {
+        u: [0.0; LANES],
+        v: [0.0; LANES],
+        cu: 0.0,
+        cv: 0.0,
+    };
+    let mut j = 0;
+    while j < n {
+        // SAFETY: j + W <= n <= the length of every slice (asserted above).
+        let (sx, sy, sg) = unsafe {
+            (
+                _mm512_loadu_pd(xs.as_ptr().add(j)),
+                _mm512_loadu_pd(ys.as_ptr().add(j)),
+                _mm512_loadu_pd(gs.as_ptr().add(j)),
+            )
+        };
+        let dx = _mm512_sub_pd(vx, sx);
+        let dy = _mm512_sub_pd(vy, sy);
+        let r2 = _mm512_fmadd_pd(dx, dx, _mm512_mul_pd(dy, dy));
+        let far = _mm512_cmp_pd_mask::<_CMP_GE_OQ>(r2, vcut);
+        let mut q = _mm512_rcp14_pd(r2);
+        q = _mm512_fmadd_pd(q, _mm512_fnmadd_pd(r2, q, one), q);
+        q = _mm512_fmadd_pd(q, _mm512_fnmadd_pd(r2, q, one), q);
+        // Lanes inside the cutoff (the target itself among them, where q is not finite) are zeroed here.
+        let f = _mm512_maskz_mul_pd(far, sg, q);
+        au = _mm512_fnmadd_pd(dy, f, au);
+        av = _mm512_fmadd_pd(dx, f, av);
+        if far != 0xff {
+            for l in 0..W {
+                if far & (1 << l) == 0 {
+                    let dxl = x - xs[j + l];
+                    let dyl = y - ys[j + l];
+                    s.add_close(dxl, dyl, dxl * dxl + dyl * dyl, gs[j + l], inv_d2);
+                }
+            }
+        }
+        j += W;
+    }
+    let u = _mm512_reduce_add_pd(au);
+    let v = _mm512_reduce_add_pd(av);
+    for j in n..len {
+        let dx = x - xs[j];
+        let dy = y - ys[j];
+        let r2 = dx * dx + dy * dy;
+        if r2 < cut2 {
+            s.add_close(dx, dy, r2, gs[j], inv_d2);
+        } else {
+            let f = gs[j] / r2;
+            s.u[0] -= dy * f;
+            s.v[0] += dx * f;
+        }
+    }
+    (u + s.u[0] + s.cu, v + s.v[0] + s.cv)
+}
+
+/// Whether [`near_lanes_avx512`] can run here.
+pub(crate) fn avx512_available() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx512f")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
 /// 1 - exp(-x) = -expm1(-x) for x in [0, 40], to within two units in the last place, without a libm call so
 /// that the near-field loop stays branch-free: x = -(k ln 2 + r) with |r| <= ln 2 / 2, expm1(r) by its Taylor
 /// polynomial to degree 13 (truncation 1e-17 relative), and 1 - 2^k (1 + expm1(r)) = (1 - 2^k) - 2^k expm1(r).
@@ -940,7 +1042,7 @@ pub(crate) fn one_minus_exp_neg(x: f64) -> f64 {
     (1.0 - two_k) - two_k * em
 }
 
-fn avx2_available() -> bool {
+pub(crate) fn avx2_available() -> bool {
     #[cfg(target_arch = "x86_64")]
     {
         std::arch::is_x86_feature_detected!("avx2")

@@ -2,7 +2,9 @@
 //! velocity evaluation behind one interface ([`WakeVelocity`]) so that a fast summation can replace the
 //! reference direct sum without touching the panel code.
 //!
-//! - [`DirectSum`]: every pair, exact, O(N M): the reference.
+//! - [`DirectSum`]: every pair, exact to round-off, O(N M): the reference. With the Gaussian kernel the pairs
+//!   beyond 6.2 core radii, where the kernel is a point vortex to the last bit, go through vector lanes
+//!   (AVX-512 with Newton-refined reciprocals where the CPU has it, else AVX2 or portable code).
 //! - [`FastSum`]: a fast multipole method (adaptive quadtree, complex Laurent/Taylor expansions of order p set
 //!   by a relative tolerance), exact Gaussian kernel in the near field, O(N) for the velocity at every particle
 //!   and O(p log N) per extra target; all pairs directly below 800 particles, the
