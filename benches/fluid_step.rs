@@ -1,5 +1,6 @@
-//! One fluid step (solve + commit, direct-sum wake) at 1e3, 1e4 and 5e4 wake particles, and the
-//! influence-system solve by LU against the Newton-inverse update.
+//! One fluid step (solve + commit, direct-sum wake) at 1e3, 1e4 and 5e4 wake particles; one swimmer-like
+//! step with the fast wake (8 solves, as 8 coupling iterations, then the commit) at 2e4 particles, with and
+//! without the focus box of the body; and the influence-system solve by LU against the Newton-inverse update.
 //!
 //! `cargo bench --bench fluid_step` (the 5e4 case takes about a minute on 2 cores).
 
@@ -9,7 +10,19 @@ use std::hint::black_box;
 use std::time::{Duration, Instant};
 use swimfsi::config::LinearSolver;
 use swimfsi::fluid::{BodyKinematics, FluidParams, PanelMethod};
-use swimfsi::wake::{DirectSum, Particles};
+use swimfsi::wake::{DirectSum, FastSum, FastSumParams, Particles, WakeVelocity};
+
+/// The fast sum without its focus box (the trait's default, a no-op): the cost before the box existed.
+struct Unfocused(FastSum);
+
+impl WakeVelocity for Unfocused {
+    fn prepare(&mut self, sources: &Particles) {
+        self.0.prepare(sources)
+    }
+    fn add_velocity(&self, x: &[f64], y: &[f64], u: &mut [f64], v: &mut [f64]) {
+        self.0.add_velocity(x, y, u, v)
+    }
+}
 
 struct Body {
     x: Vec<f64>,
@@ -97,6 +110,50 @@ fn step(c: &mut Criterion) {
     group.finish();
 }
 
+fn coupled_step(c: &mut Criterion) {
+    let (n, dt, m) = (20, 0.00125, 20_000);
+    let mut group = c.benchmark_group("coupled_step");
+    group.sample_size(10).warm_up_time(Duration::from_millis(500));
+    for focused in [false, true] {
+        let p = params(LinearSolver::Lu);
+        let fast = FastSum::new(p.kernel, FastSumParams::with_tolerance(1e-6));
+        let evaluator: Box<dyn WakeVelocity> = if focused {
+            Box::new(fast)
+        } else {
+            Box::new(Unfocused(fast))
+        };
+        let mut fluid = PanelMethod::new(p, n + 1, m + 10_000, evaluator);
+        fluid.start(0.0, &Body::at(n, 0.0).kin()).unwrap();
+        let w = wake(m);
+        let name = if focused {
+            "fast_sum_focused"
+        } else {
+            "fast_sum_tree_walk"
+        };
+        group.bench_with_input(BenchmarkId::new(name, m), &m, |bench, _| {
+            bench.iter_custom(|iters| {
+                let mut total = Duration::ZERO;
+                for i in 0..iters {
+                    if i % 50 == 0 {
+                        fluid.set_wake(&w);
+                    }
+                    let t = fluid.time() + dt;
+                    let clock = Instant::now();
+                    // Eight trial bodies a little apart, as the coupling iterations of one step.
+                    for k in 0..8 {
+                        let body = Body::at(n, t + 1e-4 * k as f64);
+                        black_box(fluid.solve(t, dt, &body.kin()).unwrap());
+                    }
+                    fluid.commit();
+                    total += clock.elapsed();
+                }
+                total
+            })
+        });
+    }
+    group.finish();
+}
+
 fn solvers(c: &mut Criterion) {
     let dt = 0.00125;
     let mut group = c.benchmark_group("influence_solve");
@@ -121,5 +178,5 @@ fn solvers(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, step, solvers);
+criterion_group!(benches, step, coupled_step, solvers);
 criterion_main!(benches);

@@ -127,6 +127,63 @@ fn arbitrary_targets_match_direct() {
     assert!(l2 <= 1e-6 && max <= 1e-6);
 }
 
+/// The focus box: targets inside it take the box's local expansion and gathered near particles, to the same
+/// accuracy as the tree walk against the direct sum; targets outside it are the tree walk's, bit for bit; the
+/// next `prepare` forgets the box.
+#[test]
+fn focused_targets_match_direct_and_the_rest_are_the_tree_walk_s() {
+    let (p, _, _) = reference_1e4();
+    // A box around a stretch of wake (many near particles and close pairs) and targets in and around it.
+    let (cx, cy) = (p.x[5000], p.y[5000]);
+    let (h, box_) = (
+        0.05,
+        [p.x[5000] - 0.05, p.x[5000] + 0.05, p.y[5000] - 0.05, p.y[5000] + 0.05],
+    );
+    let (mut x, mut y) = (Vec::new(), Vec::new());
+    for k in 0..400 {
+        let j = (k * 24) % p.len();
+        x.push(p.x[j] + 0.3 * DELTA);
+        y.push(p.y[j] - 0.2 * DELTA);
+    }
+    for i in 0..=40 {
+        for j in [-1.0, 0.0, 1.0] {
+            x.push(cx - 1.2 * h + 2.4 * h * i as f64 / 40.0);
+            y.push(cy + 0.9 * h * j);
+        }
+    }
+    let inside: Vec<bool> = (0..x.len())
+        .map(|i| x[i] >= box_[0] && x[i] <= box_[1] && y[i] >= box_[2] && y[i] <= box_[3])
+        .collect();
+    let n_in = inside.iter().filter(|&&b| b).count();
+    assert!(n_in > 50 && n_in < x.len() - 50, "{n_in} of {} inside", x.len());
+    let mut d = DirectSum::new(gaussian());
+    d.prepare(p);
+    let (ur, vr) = eval(&d, &x, &y);
+    let mut f = FastSum::new(gaussian(), FastSumParams::default());
+    f.prepare(p);
+    let (uw, vw) = eval(&f, &x, &y);
+    f.focus(box_[0], box_[1], box_[2], box_[3]);
+    let (u, v) = eval(&f, &x, &y);
+    let (l2, max) = rel_errors(&u, &v, &ur, &vr);
+    println!(
+        "focused targets: rel L2 {l2:.2e}, rel max {max:.2e}, {n_in} of {} in the box",
+        x.len()
+    );
+    assert!(l2 <= 1e-6 && max <= 1e-6);
+    let mut changed = 0;
+    for i in 0..x.len() {
+        if inside[i] {
+            changed += usize::from(u[i] != uw[i] || v[i] != vw[i]);
+        } else {
+            assert_eq!((u[i].to_bits(), v[i].to_bits()), (uw[i].to_bits(), vw[i].to_bits()));
+        }
+    }
+    assert!(changed > n_in / 2, "the box was not used: {changed} of {n_in} changed");
+    f.prepare(p);
+    let (u2, v2) = eval(&f, &x, &y);
+    assert!(u2 == uw && v2 == vw, "prepare keeps a stale box");
+}
+
 #[test]
 fn wide_cores_keep_the_near_field_exact() {
     // Core radius 4x the particle spacing scale: the Gaussian cutoff (6.1 delta = 0.24 m) exceeds the leaf cells,

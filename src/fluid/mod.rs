@@ -549,7 +549,7 @@ impl PanelMethod {
                 capacity: self.capacity,
             });
         }
-        self.prepare_wake(dt);
+        self.prepare_wake(dt, body);
         self.geometry(t_new, body)?;
         let n = self.n;
         let [ux, uy] = self.p.stream_velocity;
@@ -735,37 +735,24 @@ impl PanelMethod {
             return;
         };
         let n = self.n;
-        // The trial wake (positions at t_new) is what the evaluator holds; it becomes the wake.
+        // The trial wake (positions at t_new) is what the evaluator holds; it becomes the wake, so that its
+        // velocities take the evaluator's self path (O(N) for the multipole method).
         let previous = self.wake.len();
         self.wake.x.clear();
         self.wake.x.extend_from_slice(&self.trial.x);
         self.wake.y.clear();
         self.wake.y.extend_from_slice(&self.trial.y);
-        let [sx, sy, gs] = self.shed;
-        self.wake.push(sx, sy, gs);
-
         std::mem::swap(&mut self.wake_u, &mut self.wake_u_old);
         std::mem::swap(&mut self.wake_v, &mut self.wake_v_old);
         self.n_old = previous;
-        if self.p.far_wake.is_active() {
-            // Managed before the new velocities are evaluated (from the unmanaged field the evaluator holds),
-            // so the history arrays are compacted along with the particles.
-            self.far.apply_with_history(
-                &mut self.wake,
-                &mut [&mut self.wake_u_old, &mut self.wake_v_old],
-                &self.node_x,
-                &self.node_y,
-            );
-            self.n_old = self.wake_u_old.len();
-        }
-        let m = self.wake.len();
         let [ux, uy] = self.p.stream_velocity;
         self.wake_u.clear();
-        self.wake_u.resize(m, ux);
+        self.wake_u.resize(previous, ux);
         self.wake_v.clear();
-        self.wake_v.resize(m, uy);
-        let frozen = self.far.frozen();
+        self.wake_v.resize(previous, uy);
         if previous > 0 {
+            // The frozen flags of the last management still index these particles.
+            let frozen = self.far.frozen();
             if frozen.is_empty() {
                 self.evaluator
                     .add_velocity(&self.wake.x, &self.wake.y, &mut self.wake_u, &mut self.wake_v);
@@ -779,6 +766,34 @@ impl PanelMethod {
                 );
             }
         }
+        let [sx, sy, gs] = self.shed;
+        self.wake.push(sx, sy, gs);
+        if self.p.far_wake.is_active() {
+            // The new velocities and the previous ones are compacted with the particles (a merged particle
+            // takes the circulation-weighted mean of both pairs); the shed particle has neither yet.
+            self.far.apply_with_history(
+                &mut self.wake,
+                &mut [
+                    &mut self.wake_u,
+                    &mut self.wake_v,
+                    &mut self.wake_u_old,
+                    &mut self.wake_v_old,
+                ],
+                &self.node_x,
+                &self.node_y,
+            );
+            self.n_old = self.wake_u_old.len();
+        }
+        let m = self.wake.len();
+        // The shed particle in the field of the trial wake (inside the body's focus box: cheap).
+        let (mut u_shed, mut v_shed) = ([ux], [uy]);
+        if previous > 0 {
+            self.evaluator.add_velocity(&[sx], &[sy], &mut u_shed, &mut v_shed);
+        }
+        self.wake_u.push(u_shed[0]);
+        self.wake_v.push(v_shed[0]);
+        debug_assert_eq!(self.wake_u.len(), m);
+        let frozen = self.far.frozen();
         let kernel = self.p.kernel;
         for k in 0..m {
             if frozen.get(k).copied().unwrap_or(false) {
@@ -1139,7 +1154,7 @@ impl PanelMethod {
 
     /// Convects the committed wake to its trial positions at the committed time + dt (explicit, so they do
     /// not depend on the body state) and hands them to the evaluator, once per new (t, dt).
-    fn prepare_wake(&mut self, dt: f64) {
+    fn prepare_wake(&mut self, dt: f64, body: &BodyKinematics) {
         let key = (self.t_c, dt);
         if self.trial_key == Some(key) {
             return;
@@ -1171,6 +1186,19 @@ impl PanelMethod {
             self.trial.y.push(self.wake.y[k] + dt * dv);
         }
         self.evaluator.prepare(&self.trial);
+        // Every coupling iteration of this step evaluates the trial wake at the collocation points and nodes of
+        // a body that moves little within the step: the box around this first trial body, with a margin of
+        // 5% of its size, holds them all (a point that leaves it is still evaluated, by the tree walk).
+        let n = self.n;
+        let (bx, by) = (&body.x[..=n], &body.y[..=n]);
+        let (x0, x1) = bx
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
+        let (y0, y1) = by
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &y| (a.min(y), b.max(y)));
+        let margin = 0.05 * (x1 - x0).max(y1 - y0);
+        self.evaluator.focus(x0 - margin, x1 + margin, y0 - margin, y1 + margin);
         self.trial_key = Some(key);
     }
 

@@ -149,6 +149,14 @@ pub trait WakeVelocity: Send + Sync {
         let _ = skip;
         self.add_velocity(x, y, u, v);
     }
+
+    /// Announces many evaluations at targets inside the box [xmin, xmax] x [ymin, ymax] (m) for the
+    /// prepared sources (the body, inside the coupling iterations), so that an implementation may precompute
+    /// for them; the next `prepare` forgets the box. Targets outside it are evaluated as usual. The default
+    /// does nothing.
+    fn focus(&mut self, xmin: f64, xmax: f64, ymin: f64, ymax: f64) {
+        let _ = (xmin, xmax, ymin, ymax);
+    }
 }
 
 /// The wake velocity evaluator a case asks for (`wake.kernel`, `wake.core_radius`, `wake.summation`,
