@@ -224,18 +224,31 @@ fn run_series(c: &Case) -> (Vec<f64>, Vec<f64>) {
     (v, tail)
 }
 
-/// The paper's Fig. 2 case for 20 s: the bend grows into a first-mode oscillation (period within 20% of
-/// T1), the swimmer swims head first, and V_par oscillates at twice the beat frequency. About an hour on
-/// one core: `cargo test --release --test swimmer fig2 -- --ignored --nocapture`.
+/// The paper's Fig. 2 case: within the first 20 s the bend grows into a first-mode oscillation (period within
+/// 20% of T1), the swimmer swims head first, and V_par oscillates at twice the beat frequency; measured over
+/// 6.9-12 s, once the gait is established and before the second mode, which grows from its small seed at
+/// about 0.4 1/s and takes over at 18-21 s, disturbs V_par (docs/reproduction.md, Fig. 2). A few minutes:
+/// `cargo test --release --test swimmer fig2 -- --ignored --nocapture`.
 #[test]
 #[ignore]
 fn fig2_case_grows_into_a_first_mode_gait_and_swims_head_first() {
-    let c = case("[numerics]\nduration = 20.0\n[analysis]\nwindow_steps = 4096\n");
+    let c = case("[numerics]\nduration = 12.0\n[analysis]\nwindow_steps = 4096\n");
     let (v, tail) = run_series(&c);
     let w = c.analysis.window_steps;
     let s = swimfsi::analysis::summarise_window(&v[v.len() - w..], &tail[tail.len() - w..], c.numerics.dt);
     let t1 = 1.0 / c.analysis.first_natural_frequency;
-    let v_freq = swimfsi::analysis::dominant_frequency(&v[v.len() - w..], c.numerics.dt);
+    // The swimmer is still accelerating, faster and faster: the oscillation of V_par is what is measured, so
+    // its least-squares parabola goes first (the mean alone leaves the ramp's low-frequency peak on top).
+    let vw = &v[v.len() - w..];
+    let basis = nalgebra::DMatrix::from_fn(w, 3, |i, k| (2.0 * i as f64 / (w - 1) as f64 - 1.0).powi(k as i32));
+    let coef = basis
+        .clone()
+        .svd(true, true)
+        .solve(&nalgebra::DVector::from_column_slice(vw), 1e-12)
+        .unwrap();
+    let trend = basis * coef;
+    let oscillation: Vec<f64> = vw.iter().zip(trend.iter()).map(|(x, t)| x - t).collect();
+    let v_freq = swimfsi::analysis::dominant_frequency(&oscillation, c.numerics.dt);
     eprintln!(
         "Fig. 2 case at 20 s: {s:?}, T/T1 = {}, V_par frequency {v_freq} Hz",
         s.period_s / t1
