@@ -250,7 +250,8 @@ fn fig2_case_grows_into_a_first_mode_gait_and_swims_head_first() {
     let oscillation: Vec<f64> = vw.iter().zip(trend.iter()).map(|(x, t)| x - t).collect();
     let v_freq = swimfsi::analysis::dominant_frequency(&oscillation, c.numerics.dt);
     eprintln!(
-        "Fig. 2 case at 20 s: {s:?}, T/T1 = {}, V_par frequency {v_freq} Hz",
+        "Fig. 2 case over the last {w} steps of {} s: {s:?}, T/T1 = {}, V_par frequency {v_freq} Hz",
+        c.numerics.duration,
         s.period_s / t1
     );
     assert!((s.period_s / t1 - 1.0).abs() < 0.2);
