@@ -78,6 +78,26 @@ fn wake(m: usize) -> Particles {
     p
 }
 
+/// Time of `iters` steps, each `solves` solves (trial bodies 1e-4 s apart in phase) and the commit. The wake
+/// is restored now and then (untimed) so that it stays near its initial size.
+fn timed_steps(fluid: &mut PanelMethod, w: &Particles, iters: u64, n: usize, dt: f64, solves: usize) -> Duration {
+    let mut total = Duration::ZERO;
+    for i in 0..iters {
+        if i % 50 == 0 {
+            fluid.set_wake(w);
+        }
+        let t = fluid.time() + dt;
+        let clock = Instant::now();
+        for k in 0..solves {
+            let body = Body::at(n, t + 1e-4 * k as f64);
+            black_box(fluid.solve(t, dt, &body.kin()).unwrap());
+        }
+        fluid.commit();
+        total += clock.elapsed();
+    }
+    total
+}
+
 fn step(c: &mut Criterion) {
     let n = 20;
     let dt = 0.00125;
@@ -89,22 +109,7 @@ fn step(c: &mut Criterion) {
         fluid.start(0.0, &Body::at(n, 0.0).kin()).unwrap();
         let w = wake(m);
         group.bench_with_input(BenchmarkId::new("direct_sum", m), &m, |bench, _| {
-            bench.iter_custom(|iters| {
-                let mut total = Duration::ZERO;
-                for i in 0..iters {
-                    // Restore the wake size now and then (untimed) so it stays near m particles.
-                    if i % 50 == 0 {
-                        fluid.set_wake(&w);
-                    }
-                    let t = fluid.time() + dt;
-                    let body = Body::at(n, t);
-                    let clock = Instant::now();
-                    black_box(fluid.solve(t, dt, &body.kin()).unwrap());
-                    fluid.commit();
-                    total += clock.elapsed();
-                }
-                total
-            })
+            bench.iter_custom(|iters| timed_steps(&mut fluid, &w, iters, n, dt, 1))
         });
     }
     group.finish();
@@ -131,24 +136,8 @@ fn coupled_step(c: &mut Criterion) {
             "fast_sum_tree_walk"
         };
         group.bench_with_input(BenchmarkId::new(name, m), &m, |bench, _| {
-            bench.iter_custom(|iters| {
-                let mut total = Duration::ZERO;
-                for i in 0..iters {
-                    if i % 50 == 0 {
-                        fluid.set_wake(&w);
-                    }
-                    let t = fluid.time() + dt;
-                    let clock = Instant::now();
-                    // Eight trial bodies a little apart, as the coupling iterations of one step.
-                    for k in 0..8 {
-                        let body = Body::at(n, t + 1e-4 * k as f64);
-                        black_box(fluid.solve(t, dt, &body.kin()).unwrap());
-                    }
-                    fluid.commit();
-                    total += clock.elapsed();
-                }
-                total
-            })
+            // Eight trial bodies a little apart, as the coupling iterations of one step.
+            bench.iter_custom(|iters| timed_steps(&mut fluid, &w, iters, n, dt, 8))
         });
     }
     group.finish();

@@ -820,6 +820,15 @@ struct NearSums {
 }
 
 impl NearSums {
+    fn zero() -> Self {
+        NearSums {
+            u: [0.0; LANES],
+            v: [0.0; LANES],
+            cu: 0.0,
+            cv: 0.0,
+        }
+    }
+
     #[inline(always)]
     fn finish(&self) -> (f64, f64) {
         let u = (self.u[0] + self.u[1]) + (self.u[2] + self.u[3]);
@@ -837,11 +846,11 @@ impl NearSums {
         }
     }
 
-    /// The sources past the last whole group of LANES, in lane 0 or apart.
+    /// The sources from `from` on (past the last whole group of lanes), in lane 0 or apart.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
-    fn tail(&mut self, x: f64, y: f64, xs: &[f64], ys: &[f64], gs: &[f64], cut2: f64, inv_d2: f64) {
-        for j in xs.len() / LANES * LANES..xs.len() {
+    fn tail(&mut self, from: usize, x: f64, y: f64, xs: &[f64], ys: &[f64], gs: &[f64], cut2: f64, inv_d2: f64) {
+        for j in from..xs.len() {
             let dx = x - xs[j];
             let dy = y - ys[j];
             let r2 = dx * dx + dy * dy;
@@ -858,12 +867,7 @@ impl NearSums {
 
 #[inline(always)]
 fn near_lanes(x: f64, y: f64, xs: &[f64], ys: &[f64], gs: &[f64], cut2: f64, inv_d2: f64) -> NearSums {
-    let mut s = NearSums {
-        u: [0.0; LANES],
-        v: [0.0; LANES],
-        cu: 0.0,
-        cv: 0.0,
-    };
+    let mut s = NearSums::zero();
     let n = xs.len() / LANES * LANES;
     for ((xc, yc), gc) in xs[..n]
         .chunks_exact(LANES)
@@ -888,7 +892,7 @@ fn near_lanes(x: f64, y: f64, xs: &[f64], ys: &[f64], gs: &[f64], cut2: f64, inv
             }
         }
     }
-    s.tail(x, y, xs, ys, gs, cut2, inv_d2);
+    s.tail(xs.len() / LANES * LANES, x, y, xs, ys, gs, cut2, inv_d2);
     s
 }
 
@@ -907,12 +911,7 @@ unsafe fn near_lanes_avx2(x: f64, y: f64, xs: &[f64], ys: &[f64], gs: &[f64], cu
     let mut au = _mm256_setzero_pd();
     let mut av = _mm256_setzero_pd();
     let (mut cu, mut cv) = (0.0, 0.0);
-    let mut s = NearSums {
-        u: [0.0; LANES],
-        v: [0.0; LANES],
-        cu: 0.0,
-        cv: 0.0,
-    };
+    let mut s = NearSums::zero();
     let mut j = 0;
     while j < n {
         // SAFETY: j + LANES <= n <= the length of every slice (asserted above).
@@ -953,7 +952,7 @@ unsafe fn near_lanes_avx2(x: f64, y: f64, xs: &[f64], ys: &[f64], gs: &[f64], cu
     }
     s.cu = cu;
     s.cv = cv;
-    s.tail(x, y, xs, ys, gs, cut2, inv_d2);
+    s.tail(xs.len() / LANES * LANES, x, y, xs, ys, gs, cut2, inv_d2);
     s
 }
 
@@ -983,12 +982,7 @@ pub(crate) unsafe fn near_lanes_avx512(
     let one = _mm512_set1_pd(1.0);
     let mut au = _mm512_setzero_pd();
     let mut av = _mm512_setzero_pd();
-    let mut s = NearSums {
-        u: [0.0; LANES],
-        v: [0.0; LANES],
-        cu: 0.0,
-        cv: 0.0,
-    };
+    let mut s = NearSums::zero();
     let mut j = 0;
     while j < n {
         // SAFETY: j + W <= n <= the length of every slice (asserted above).
@@ -1023,18 +1017,7 @@ pub(crate) unsafe fn near_lanes_avx512(
     }
     let u = _mm512_reduce_add_pd(au);
     let v = _mm512_reduce_add_pd(av);
-    for j in n..len {
-        let dx = x - xs[j];
-        let dy = y - ys[j];
-        let r2 = dx * dx + dy * dy;
-        if r2 < cut2 {
-            s.add_close(dx, dy, r2, gs[j], inv_d2);
-        } else {
-            let f = gs[j] / r2;
-            s.u[0] -= dy * f;
-            s.v[0] += dx * f;
-        }
-    }
+    s.tail(n, x, y, xs, ys, gs, cut2, inv_d2);
     (u + s.u[0] + s.cu, v + s.v[0] + s.cv)
 }
 
