@@ -65,9 +65,7 @@ impl DirectSum {
             v[i] += vi * (0.5 / std::f64::consts::PI);
         }
     }
-}
 
-impl DirectSum {
     /// (sum of -dy f, sum of dx f) over the sources at one target, f = gamma g(r) / r^2 (Gaussian).
     #[inline]
     fn gaussian_sum(&self, x: f64, y: f64, cut2: f64, inv_d2: f64) -> (f64, f64) {

@@ -690,12 +690,7 @@ impl FastSum {
                     let (x, y) = (self.xs[i], self.ys[i]);
                     let leaf = self.leaf_of[i] as usize;
                     let nd = &self.nodes[leaf];
-                    let zeta = C::new(x - nd.cx, y - nd.cy);
-                    let b = &local[leaf * p1..leaf * p1 + p1];
-                    let mut phi = C::new(0.0, 0.0);
-                    for bl in b.iter().rev() {
-                        phi = phi * zeta + *bl;
-                    }
+                    let phi = local_value(&local[leaf * p1..leaf * p1 + p1], C::new(x - nd.cx, y - nd.cy));
                     // u - i v = phi / (2 pi i): u = Im(phi) / 2 pi, v = Re(phi) / 2 pi.
                     let (mut u, mut v) = (phi.im, phi.re);
                     for &s in &p2p_src[p2p_start[leaf] as usize..p2p_start[leaf + 1] as usize] {
@@ -754,11 +749,7 @@ impl FastSum {
         if !(x >= f.xmin && x <= f.xmax && y >= f.ymin && y <= f.ymax) {
             return None;
         }
-        let zeta = C::new(x - f.cx, y - f.cy);
-        let mut phi = C::new(0.0, 0.0);
-        for bl in f.local.iter().rev() {
-            phi = phi * zeta + *bl;
-        }
+        let phi = local_value(&f.local, C::new(x - f.cx, y - f.cy));
         let d = self.kernel.core_radius;
         let cut2 = self.cutoff * self.cutoff;
         let (du, dv) = near_sum(x, y, &f.near_x, &f.near_y, &f.near_g, cut2, 1.0 / (d * d), self.avx2);
@@ -772,6 +763,12 @@ impl FastSum {
             && (x.as_ptr() == self.src_x.as_ptr() || x == self.src_x.as_slice())
             && y == self.src_y.as_slice()
     }
+}
+
+/// The local expansion sum of b_l zeta^l (Horner), zeta the target's offset from the expansion centre.
+#[inline]
+fn local_value(b: &[C], zeta: C) -> C {
+    b.iter().rev().fold(C::new(0.0, 0.0), |phi, bl| phi * zeta + *bl)
 }
 
 /// Lanes of the near-field sums: independent partial sums, so that the loop vectorises, added in a fixed order.
