@@ -60,6 +60,8 @@ pub struct Fluid {
     pub leading_edge_suction: bool,
     /// How the nodal loads follow from the solved flow.
     pub load_model: LoadModel,
+    /// Where the trailing edge puts the particle it sheds.
+    pub shedding: Shedding,
     /// Whether the turbulent flat-plate friction drag acts.
     pub friction_drag: bool,
     /// Kinematic viscosity nu (m^2/s), used only by the friction drag.
@@ -89,6 +91,20 @@ pub enum LoadModel {
     /// Adams–Bashforth weights for every particle: momentum of body plus vortex impulse conserved to second
     /// order in dt.
     VortexForce,
+}
+
+/// Where the trailing edge puts the particle it sheds ([`crate::fluid::shedding`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Shedding {
+    /// At the distance from the last collocation point that balances the near wake's particles against the
+    /// body's vortex row for the step's particle spacing: the near-wake error does not grow as the step
+    /// shrinks.
+    Lattice,
+    /// A quarter of the step's relative path behind an effective trailing edge a quarter panel ahead of the
+    /// node (the lumped-vortex rule): exact in the same sense at U dt = one panel, too far from the body when
+    /// the particles are spaced more finely.
+    QuarterPanel,
 }
 
 /// The free vortex-particle wake.

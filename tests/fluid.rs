@@ -260,14 +260,18 @@ fn heaving_plate(panels: usize, w: f64, h0: f64) -> Plate {
 }
 
 fn heave(k: f64, panels: usize, periods: f64, suction: bool) -> Harmonic {
+    let mut p = params(panels);
+    p.leading_edge_suction = suction;
+    heave_with(k, panels, periods, p, matched_dt(panels))
+}
+
+/// [`heave`] with the given fluid parameters and time step (s).
+fn heave_with(k: f64, panels: usize, periods: f64, p: FluidParams, dt: f64) -> Harmonic {
     let w = 2.0 * k * U / CHORD;
     let h0 = 0.005 * CHORD;
     let plate = heaving_plate(panels, w, h0);
-    let dt = matched_dt(panels);
     let period = 2.0 * PI / w;
     let steps = (periods * period / dt).round() as usize;
-    let mut p = params(panels);
-    p.leading_edge_suction = suction;
     let h = run_plate(&plate, p, dt, steps);
     // The last whole period.
     let win = (period / dt).round() as usize;
@@ -320,6 +324,35 @@ fn harmonic_heave_follows_theodorsen() {
         p.iter().all(|&p| p > 0.8),
         "amplitude error must fall at first order: {errors:?}"
     );
+}
+
+/// Refining the step at fixed panels (k = 1, 20 panels, U dt from h to h / 10, a core of 0.02 h so that the
+/// kernel does not hide the newest particles 0.14 h from the last collocation point): with the lattice rule
+/// the lift error stays at or below its value at U dt = h (within 4 % of Theodorsen at 20 panels), for both
+/// load models; the quarter-panel rule's grows.
+#[test]
+fn lattice_shedding_keeps_the_lift_error_as_the_step_shrinks() {
+    use swimfsi::fluid::{LoadModel, Shedding};
+    let panels = 20;
+    let error = |load_model, shedding, dt: f64| {
+        let mut p = params(panels);
+        p.load_model = load_model;
+        p.shedding = shedding;
+        p.kernel = swimfsi::wake::Kernel::new(KernelKind::Gaussian, 0.02 * CHORD / panels as f64);
+        heave_with(1.0, panels, 4.0, p, dt).amplitude_ratio - 1.0
+    };
+    let h = matched_dt(panels);
+    for model in [LoadModel::Pressure, LoadModel::VortexForce] {
+        let coarse = error(model, Shedding::Lattice, h);
+        let fine = error(model, Shedding::Lattice, h / 10.0);
+        let quarter = error(model, Shedding::QuarterPanel, h / 10.0);
+        println!(
+            "{model:?}: lift amplitude error {coarse:.4} at U dt = h, {fine:.4} at h / 10 (quarter-panel rule {quarter:.4})"
+        );
+        assert!(fine.abs() < 0.04, "{model:?}: {fine} at h / 10");
+        assert!(fine.abs() <= coarse.abs() + 0.005, "{model:?}: {fine} against {coarse}");
+        assert!(quarter.abs() > fine.abs() + 0.03, "{model:?}: {quarter} against {fine}");
+    }
 }
 
 #[test]
@@ -751,6 +784,9 @@ fn heave_thrust_and_lift(steps: usize, fast: bool, far: FarWakeParams) -> (f64, 
     let dt = matched_dt(panels);
     let mut p = params(panels);
     p.far_wake = far;
+    // The README's 40,000-step figures were measured with this rule (at U dt = h the lattice rule differs
+    // from it only by the heave's share of the path).
+    p.shedding = swimfsi::fluid::Shedding::QuarterPanel;
     let evaluator: Box<dyn WakeVelocity> = if fast {
         Box::new(FastSum::new(p.kernel, FastSumParams::default()))
     } else {

@@ -12,16 +12,21 @@
 //!   end-node velocities): n_j . (U_inf + u_wake + u_body - V_mid,j) = 0. Body vortices act on the body
 //!   through the exact point-vortex kernel; wake particles through [`crate::wake::Kernel`].
 //! - **Unsteady Kutta condition and shedding**: the trailing-edge node carries no vortex; instead each step
-//!   sheds one new particle of strength Gamma_s at `r_TE - e l_N t_N + f (r_TE,old - r_TE + U_inf dt)`:
-//!   a fraction f = [`FluidParams::shed_fraction`] = 0.25 of the trailing edge's motion relative to the
-//!   far fluid over the last step (Katz & Plotkin §13.8 place it at 0.2..0.3 of that path), measured from
-//!   the *effective* trailing edge e = [`FluidParams::shed_offset`] = 1/4 of the last panel (length l_N,
-//!   tangent t_N) ahead of the node. Vortices at the nodes with midpoint collocation are the classical
-//!   quarter/three-quarter lumped-vortex scheme shifted by a quarter panel, so the discrete plate's sheet
-//!   ends a quarter panel before the node; shedding from there cut the lift errors against Theodorsen
-//!   by a factor 3 to 5 at 20 panels against shedding from the node (the refinement study in
-//!   `tests/fluid.rs`). When the relative path is shorter than a panel the new particle lies on the last
-//!   quarter panel, between the last collocation point and the node, until it is convected. The extra
+//!   sheds one new particle of strength Gamma_s at `r_TE - a_h t_N + f (r_TE,old - r_TE + U_inf dt)`: a
+//!   fraction f = [`FluidParams::shed_fraction`] = 0.25 of the trailing edge's motion relative to the far
+//!   fluid over the last step (Katz & Plotkin §13.8 place it at 0.2..0.3 of that path), measured from a
+//!   point a_h ahead of the node on the last panel (tangent t_N). Vortices at the nodes with midpoint
+//!   collocation are the classical quarter/three-quarter lumped-vortex scheme shifted by a quarter panel.
+//!   [`Shedding::QuarterPanel`] (the default) keeps a_h at a quarter panel. [`Shedding::Lattice`] chooses
+//!   a_h so that the particle lies at the distance from the last collocation point that balances the near
+//!   wake's particles against the body's vortex row for the step's particle spacing ([`shedding`]): half a
+//!   panel when the wake moves one panel per step (where both rules agree), 0.14 panels when it moves much
+//!   less, as the swimmer's does. On the rigid plate at U dt = h / 10 the quarter-panel rule's lift is 7.9 %
+//!   above Theodorsen's, the lattice rule's 3.4 % (3.0 % at U dt = h). The lattice rule needs a kernel core
+//!   well below 0.14 panels, and on the free swimmer such a core exposes the body to old particles that
+//!   its tail sweeps back onto its surface ([`shedding`]), so it is not yet the default. When the
+//!   relative path is shorter than a panel the new particle lies on the last panel, between the last
+//!   collocation point and the node, until it is convected. The extra
 //!   equation is Kelvin's theorem, sum(Gamma_i) + Gamma_s + Gamma_wake = 0, so the total circulation stays
 //!   at zero to solver round-off. (In doublet terms Gamma_s is minus the step's change of the trailing-edge
 //!   potential jump, the near-wake doublet panel lumped into its far end.)
@@ -102,6 +107,7 @@
 mod added_mass;
 pub mod linear;
 pub mod plate;
+pub mod shedding;
 pub mod theory;
 
 pub use added_mass::{AddedMass, added_mass};
@@ -143,9 +149,8 @@ pub struct FluidParams {
     /// Where the new particle goes: this fraction of the trailing edge's relative path over the last step
     /// behind the trailing edge (dimensionless).
     pub shed_fraction: f64,
-    /// Where the shedding path starts: this fraction of the last panel ahead of the trailing-edge node, the
-    /// effective trailing edge of the discretisation (dimensionless).
-    pub shed_offset: f64,
+    /// Where the shed particle goes along the last panel ([`shedding`]).
+    pub shedding: Shedding,
     /// How the nodal loads are computed from the solved flow.
     pub load_model: LoadModel,
     /// Newton-inverse convergence: max |I - A X| (dimensionless).
@@ -156,14 +161,13 @@ pub struct FluidParams {
     pub far_wake: FarWakeParams,
 }
 
-pub use crate::config::LoadModel;
+pub use crate::config::{LoadModel, Shedding};
 
 /// Default fraction of the last step's relative trailing-edge path at which a new particle is placed.
 pub const DEFAULT_SHED_FRACTION: f64 = 0.25;
 
-/// Default offset of the effective trailing edge ahead of the trailing-edge node (fraction of the last
-/// panel).
-pub const DEFAULT_SHED_OFFSET: f64 = 0.25;
+/// The quarter-panel rule's effective trailing edge: this fraction of the last panel ahead of the node.
+const QUARTER_PANEL_OFFSET: f64 = 0.25;
 
 impl FluidParams {
     /// The parameters of a case: `[fluid]` and `[wake]`.
@@ -175,7 +179,7 @@ impl FluidParams {
             leading_edge_suction: case.fluid.leading_edge_suction,
             kernel: Kernel::new(case.wake.kernel, case.wake.core_radius),
             shed_fraction: DEFAULT_SHED_FRACTION,
-            shed_offset: DEFAULT_SHED_OFFSET,
+            shedding: case.fluid.shedding,
             load_model: case.fluid.load_model,
             newton_tolerance: 1e-12,
             newton_max_iterations: 8,
@@ -555,9 +559,23 @@ impl PanelMethod {
         let [ux, uy] = self.p.stream_velocity;
         let f = self.p.shed_fraction;
         let (xte, yte) = (body.x[n], body.y[n]);
-        let off = self.p.shed_offset * self.len[n - 1];
-        let sx = xte + f * (self.te_c[0] - xte + ux * dt) - off * self.tx[n - 1];
-        let sy = yte + f * (self.te_c[1] - yte + uy * dt) - off * self.ty[n - 1];
+        let h = self.len[n - 1];
+        // The trailing edge's path relative to the far fluid over the step, reversed.
+        let (px, py) = (self.te_c[0] - xte + ux * dt, self.te_c[1] - yte + uy * dt);
+        // The particle goes f of that path behind a point `ahead` ahead of the node on the last panel.
+        let ahead = match self.p.shedding {
+            Shedding::QuarterPanel => QUARTER_PANEL_OFFSET * h,
+            Shedding::Lattice => {
+                let first_step = match self.p.load_model {
+                    LoadModel::Pressure => 1.0,
+                    LoadModel::VortexForce => 1.5,
+                };
+                let spacing = px.hypot(py) / h;
+                (0.5 + f * spacing - shedding::lattice_distance(spacing, first_step)) * h
+            }
+        };
+        let sx = xte + f * px - ahead * self.tx[n - 1];
+        let sy = yte + f * py - ahead * self.ty[n - 1];
 
         // Wake velocity at the collocation points (trial wake at t_new).
         self.uw.fill(0.0);
@@ -966,7 +984,7 @@ impl PanelMethod {
     /// its normal coordinate changes sign and the tangential coordinate, interpolated to the sign change, lies
     /// within the panel. Exact for a panel that translates and a particle that moves straight; a good
     /// approximation over one small step otherwise. The last `skip_tail_panels` panels are not tested: the
-    /// newest particles are shed onto the last quarter panel by construction (see the module docs). A
+    /// newest particles are shed onto the last panel by construction (see the module docs). A
     /// bounding-box test of the particle's path against the body first keeps the cost at a few comparisons
     /// for the particles away from the body, so the check adds O(M) to a step whose wake evaluation is
     /// already O(M).
