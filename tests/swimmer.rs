@@ -109,6 +109,19 @@ fn results_do_not_depend_on_the_coupling_tolerance() {
     assert!((a - b).abs() < 1e-3 * a.abs(), "{a} vs {b}");
 }
 
+/// The Fig. 2 start (initial bend, feedback) on 80 elements: the structural Newton of the first steps starts
+/// from a predictor whose residual is 1e4 times the tolerance scale and, without backtracking, diverged.
+#[test]
+fn the_fig2_start_converges_on_a_fine_mesh() {
+    let c = case("[structure]\nelements = 80\n[numerics]\nduration = 0.01\n[analysis]\nwindow_steps = 4\n");
+    let mut sim = Simulation::new(&c).unwrap();
+    for k in 0..c.total_steps() {
+        if let Err(e) = sim.step() {
+            panic!("step {}: {e}", k + 1);
+        }
+    }
+}
+
 /// Body momentum sum(m v) and fluid impulse rho sum(Gamma (y, -x)) over bound and wake vortices.
 fn momenta(sim: &Simulation) -> ([f64; 2], [f64; 2]) {
     let m = sim.beam().mass();

@@ -38,7 +38,9 @@
 //! by Newton with the consistent tangent (1 - alpha_B) M / (beta dt^2) + M_A / (beta dt^2) + dF/dq +
 //! gamma / (beta dt) dF/dv, factorised by a dense in-place LU. The fluid added mass M_A (translational DOFs
 //! only) enters at full weight: it is part of the load at t_{n+1}, and vanishes when the coupling has
-//! converged (a_{n+1} = a_ref). Nothing is allocated inside a step.
+//! converged (a_{n+1} = a_ref). A correction that raises the residual is halved until it lowers it (at most
+//! eight times): on fine meshes the axial penalty EA / L_e makes the first corrections from a far predictor
+//! overshoot, and the Fig. 2 start at 80 elements diverged without it. Nothing is allocated inside a step.
 
 mod element;
 use crate::linalg as lu;
@@ -331,6 +333,8 @@ struct Workspace {
     /// metres from the origin), which would otherwise set a residual floor far above the tolerance once the
     /// stiff inertia of small steps and the fluid added mass multiply it.
     delta: DVector<f64>,
+    /// The last Newton correction, kept for backtracking.
+    step: DVector<f64>,
 }
 
 /// The structural solver: parameters, committed and trial states, workspace.
@@ -368,6 +372,9 @@ pub struct Beam {
 }
 
 /// Whether a residual that can no longer be reduced is acceptable: within a factor 1e3 of the tolerance.
+/// Halvings of a Newton correction that raised the residual, at most, before it is taken as it is.
+const MAX_BACKTRACKS: usize = 8;
+
 fn stalled_ok(res: f64, tol: f64) -> bool {
     res <= 1e3 * tol
 }
@@ -422,6 +429,7 @@ impl Beam {
                 r: DVector::zeros(n),
                 piv: vec![0; n],
                 delta: DVector::zeros(n),
+                step: DVector::zeros(n),
             },
             params,
         })
@@ -665,10 +673,24 @@ impl Beam {
         self.pin_head(eval.loads.head);
         let mut it = 0;
         let mut at_round_off = false;
+        let mut previous = f64::INFINITY;
         loop {
             self.update_rates(eval);
             // Residual alone first: the tangent is assembled only when another correction is needed.
-            let res = self.assemble(eval, false);
+            let mut res = self.assemble(eval, false);
+            // A correction that raised the residual overshot (a far predictor on a fine mesh, where the stiff
+            // axial penalty makes the first corrections wild): take half of it back, a few times at most.
+            let mut backtracks = 0;
+            while !(res < previous) && !stalled_ok(res, tol) && previous.is_finite() && backtracks < MAX_BACKTRACKS {
+                self.ws.step *= 0.5;
+                self.ws.delta += &self.ws.step;
+                self.sync_trial_q();
+                self.pin_head(eval.loads.head);
+                self.update_rates(eval);
+                res = self.assemble(eval, false);
+                backtracks += 1;
+            }
+            previous = res;
             if !res.is_finite() {
                 return Err(BeamError::NewtonNotConverged {
                     t,
@@ -705,6 +727,7 @@ impl Beam {
             lu::factor(&mut self.ws.k, &mut self.ws.piv).map_err(|dof| BeamError::SingularMatrix { t, dof })?;
             lu::solve(&self.ws.k, &self.ws.piv, &mut self.ws.r);
             self.ws.delta -= &self.ws.r;
+            self.ws.step.copy_from(&self.ws.r);
             self.sync_trial_q();
             self.pin_head(eval.loads.head);
             it += 1;
