@@ -38,8 +38,8 @@
 //! by Newton with the consistent tangent (1 - alpha_B) M / (beta dt^2) + M_A / (beta dt^2) + dF/dq +
 //! gamma / (beta dt) dF/dv, factorised by a dense in-place LU. The fluid added mass M_A (translational DOFs
 //! only) enters at full weight: it is part of the load at t_{n+1}, and vanishes when the coupling has
-//! converged (a_{n+1} = a_ref). A correction that raises the residual is halved until it lowers it (at most
-//! eight times): on fine meshes the axial penalty EA / L_e makes the first corrections from a far predictor
+//! converged (a_{n+1} = a_ref). In a step, a correction that raises the residual is halved until it lowers
+//! it (at most eight times): on fine meshes the axial penalty EA / L_e makes the first corrections from a far predictor
 //! overshoot, and the Fig. 2 start at 80 elements diverged without it. Nothing is allocated inside a step.
 
 mod element;
@@ -678,10 +678,16 @@ impl Beam {
             self.update_rates(eval);
             // Residual alone first: the tangent is assembled only when another correction is needed.
             let mut res = self.assemble(eval, false);
-            // A correction that raised the residual overshot (a far predictor on a fine mesh, where the stiff
-            // axial penalty makes the first corrections wild): take half of it back, a few times at most.
+            // In a step, a correction that raised the residual overshot (a far predictor on a fine mesh, where
+            // the stiff axial penalty makes the first corrections wild): take half of it back, a few times at
+            // most. Not in statics, where the residual of a large rotation may rise on the way to converging.
             let mut backtracks = 0;
-            while !(res < previous) && !stalled_ok(res, tol) && previous.is_finite() && backtracks < MAX_BACKTRACKS {
+            while eval.dynamic.is_some()
+                && !(res < previous)
+                && !stalled_ok(res, tol)
+                && previous.is_finite()
+                && backtracks < MAX_BACKTRACKS
+            {
                 self.ws.step *= 0.5;
                 self.ws.delta += &self.ws.step;
                 self.sync_trial_q();
