@@ -683,7 +683,7 @@ impl Beam {
             // most. Not in statics, where the residual of a large rotation may rise on the way to converging.
             let mut backtracks = 0;
             while eval.dynamic.is_some()
-                && !(res < previous)
+                && res.partial_cmp(&previous) != Some(std::cmp::Ordering::Less)
                 && !stalled_ok(res, tol)
                 && previous.is_finite()
                 && backtracks < MAX_BACKTRACKS
