@@ -38,9 +38,11 @@
 //! by Newton with the consistent tangent (1 - alpha_B) M / (beta dt^2) + M_A / (beta dt^2) + dF/dq +
 //! gamma / (beta dt) dF/dv, factorised by a dense in-place LU. The fluid added mass M_A (translational DOFs
 //! only) enters at full weight: it is part of the load at t_{n+1}, and vanishes when the coupling has
-//! converged (a_{n+1} = a_ref). In a step, a correction that raises the residual is halved until it lowers
-//! it (at most eight times): on fine meshes the axial penalty EA / L_e makes the first corrections from a far predictor
-//! overshoot, and the Fig. 2 start at 80 elements diverged without it. Nothing is allocated inside a step.
+//! converged (a_{n+1} = a_ref). A step whose Newton does not converge is solved once more from the same
+//! predictor with backtracking (a correction that raises the residual is halved until it lowers it, at most
+//! eight times): on fine meshes the axial penalty EA / L_e makes the first corrections from a far predictor
+//! overshoot, and the Fig. 2 start at 80 elements diverged without it; plain Newton stays first because a
+//! residual may also rise on the way to converging. Nothing is allocated inside a step.
 
 mod element;
 use crate::linalg as lu;
@@ -335,6 +337,8 @@ struct Workspace {
     delta: DVector<f64>,
     /// The last Newton correction, kept for backtracking.
     step: DVector<f64>,
+    /// The predictor a step's Newton started from, for the retry with backtracking.
+    start: DVector<f64>,
 }
 
 /// The structural solver: parameters, committed and trial states, workspace.
@@ -430,6 +434,7 @@ impl Beam {
                 piv: vec![0; n],
                 delta: DVector::zeros(n),
                 step: DVector::zeros(n),
+                start: DVector::zeros(n),
             },
             params,
         })
@@ -660,8 +665,22 @@ impl Beam {
         Ok(())
     }
 
-    /// Newton on the trial state; `t` only labels errors.
+    /// Newton on the trial state; `t` only labels errors. In a step, plain Newton first and, if it does not
+    /// converge, once more from the same predictor with backtracking.
     fn newton(&mut self, eval: &Eval, t: f64) -> Result<StepReport, BeamError> {
+        self.ws.start.copy_from(&self.ws.delta);
+        match self.newton_from(eval, t, false) {
+            Err(BeamError::NewtonNotConverged { .. }) if eval.dynamic.is_some() => {
+                self.ws.delta.copy_from(&self.ws.start);
+                self.newton_from(eval, t, true)
+            }
+            result => result,
+        }
+    }
+
+    /// Newton from the increment in ws.delta; with `backtrack`, a correction that raised the residual is
+    /// halved until it lowers it, a few times at most.
+    fn newton_from(&mut self, eval: &Eval, t: f64, backtrack: bool) -> Result<StepReport, BeamError> {
         let max_it = self.params.newton_max_iterations;
         let tol = self.params.newton_tolerance;
         if let Some(h) = eval.loads.head {
@@ -678,11 +697,8 @@ impl Beam {
             self.update_rates(eval);
             // Residual alone first: the tangent is assembled only when another correction is needed.
             let mut res = self.assemble(eval, false);
-            // In a step, a correction that raised the residual overshot (a far predictor on a fine mesh, where
-            // the stiff axial penalty makes the first corrections wild): take half of it back, a few times at
-            // most. Not in statics, where the residual of a large rotation may rise on the way to converging.
             let mut backtracks = 0;
-            while eval.dynamic.is_some()
+            while backtrack
                 && res.partial_cmp(&previous) != Some(std::cmp::Ordering::Less)
                 && !stalled_ok(res, tol)
                 && previous.is_finite()
