@@ -110,7 +110,7 @@ fn results_do_not_depend_on_the_coupling_tolerance() {
 }
 
 /// The Fig. 2 start (initial bend, feedback) on 80 elements: the structural Newton of the first steps starts
-/// from a predictor whose residual is 1e4 times the tolerance scale and, without backtracking, diverged.
+/// from a predictor whose scaled residual is 3.7e4 (tolerance 1e-9), and plain Newton diverged from it.
 #[test]
 fn the_fig2_start_converges_on_a_fine_mesh() {
     let c = case("[structure]\nelements = 80\n[numerics]\nduration = 0.01\n[analysis]\nwindow_steps = 4\n");
