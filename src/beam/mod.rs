@@ -375,10 +375,10 @@ pub struct Beam {
     ws: Workspace,
 }
 
-/// Whether a residual that can no longer be reduced is acceptable: within a factor 1e3 of the tolerance.
 /// Halvings of a Newton correction that raised the residual, at most, before it is taken as it is.
 const MAX_BACKTRACKS: usize = 8;
 
+/// Whether a residual that can no longer be reduced is acceptable: within a factor 1e3 of the tolerance.
 fn stalled_ok(res: f64, tol: f64) -> bool {
     res <= 1e3 * tol
 }

@@ -566,11 +566,8 @@ impl PanelMethod {
         let ahead = match self.p.shedding {
             Shedding::QuarterPanel => QUARTER_PANEL_OFFSET * h,
             Shedding::Lattice => {
-                let first_step = match self.p.load_model {
-                    LoadModel::Pressure => 1.0,
-                    LoadModel::VortexForce => 1.5,
-                };
                 let spacing = px.hypot(py) / h;
+                let first_step = self.new_particle_weight(dt);
                 (0.5 + f * spacing - shedding::lattice_distance(spacing, first_step)) * h
             }
         };
@@ -1170,6 +1167,24 @@ impl PanelMethod {
         Ok(())
     }
 
+    /// Variable-step Adams–Bashforth weights (b1, b0) on the last and the previous velocity for a step `dt`
+    /// (s) after the committed one.
+    fn adams_bashforth_weights(&self, dt: f64) -> (f64, f64) {
+        let r = if self.dt_c > 0.0 { dt / self.dt_c } else { 0.0 };
+        (1.0 + 0.5 * r, -0.5 * r)
+    }
+
+    /// A new particle's first convection step in units of its velocity times `dt`: forward Euler (1) for
+    /// the pressure loads; for the vortex-force loads the Adams–Bashforth weight b1 on a zero previous
+    /// velocity, the same weights as every other particle, so that each pair's velocities cancel in the
+    /// impulse (see the module docs).
+    fn new_particle_weight(&self, dt: f64) -> f64 {
+        match self.p.load_model {
+            LoadModel::Pressure => 1.0,
+            LoadModel::VortexForce => self.adams_bashforth_weights(dt).0,
+        }
+    }
+
     /// Convects the committed wake to its trial positions at the committed time + dt (explicit, so they do
     /// not depend on the body state) and hands them to the evaluator, once per new (t, dt).
     fn prepare_wake(&mut self, dt: f64, body: &BodyKinematics) {
@@ -1182,8 +1197,8 @@ impl PanelMethod {
         self.trial.y.clear();
         self.trial.gamma.clear();
         self.trial.gamma.extend_from_slice(&self.wake.gamma);
-        let r = if self.dt_c > 0.0 { dt / self.dt_c } else { 0.0 };
-        let (b1, b0) = (1.0 + 0.5 * r, -0.5 * r);
+        let (b1, b0) = self.adams_bashforth_weights(dt);
+        let first = self.new_particle_weight(dt);
         let frozen = self.far.frozen();
         for k in 0..m {
             let (du, dv) = if frozen.get(k).copied().unwrap_or(false) {
@@ -1193,12 +1208,8 @@ impl PanelMethod {
                     b1 * self.wake_u[k] + b0 * self.wake_u_old[k],
                     b1 * self.wake_v[k] + b0 * self.wake_v_old[k],
                 )
-            } else if self.p.load_model == LoadModel::VortexForce {
-                // The newest particle has no velocity history: zero, the same weights as every other
-                // particle, so that each pair's velocities cancel in the impulse (see the module docs).
-                (b1 * self.wake_u[k], b1 * self.wake_v[k])
             } else {
-                (self.wake_u[k], self.wake_v[k])
+                (first * self.wake_u[k], first * self.wake_v[k])
             };
             self.trial.x.push(self.wake.x[k] + dt * du);
             self.trial.y.push(self.wake.y[k] + dt * dv);

@@ -23,7 +23,7 @@
 //! than the quarter-panel rule's h / 4 + s / 4, which puts a finely spaced near wake too far from the last
 //! collocation point: on a heaving plate at k = 1 with 20 panels and U dt = h / 10 the quarter-panel rule's
 //! lift is 7.9 % above Theodorsen's against 3.4 % with (*), which is within 0.4 % of its value at U dt = h
-//! (`tests/fluid.rs`). The swimmer's steps are s / h = 0.03.
+//! (`tests/fluid.rs`). The swimmer's are about s / h = 0.03 (1.3 m/s times dt over a 0.05 m panel).
 //!
 //! The particle then sits at d from the collocation point, well inside one core radius if the kernel's core
 //! is not small against 0.14 h: the core would then hide the newest particles from the body. Keep
