@@ -37,7 +37,8 @@ pub const MAGIC: [u8; 8] = *b"SWFSICKP";
 /// Version of the layout and of every section; bumped whenever any module's saved fields change.
 /// 2: the run recorder's section `RECD` also holds the window's tail y (for the heave rig's amplitude ratio);
 /// the fluid's section holds the far-wake account, the reflection count and the previous shed particle.
-pub const FORMAT_VERSION: u32 = 2;
+/// 3: the fluid's section also holds the count and circulation of the particles absorbed by the body.
+pub const FORMAT_VERSION: u32 = 3;
 
 const HEADER: usize = 40;
 

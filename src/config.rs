@@ -140,6 +140,9 @@ pub struct Wake {
     /// Whether a particle that crossed a body panel (all but the last) during a step is mirrored back across
     /// it before the step is accepted.
     pub reflect_crossings: bool,
+    /// A particle closer than this fraction of a panel's length to a panel (all but the last) at the end of a
+    /// step joins the body's bound circulation (dimensionless, panel lengths); 0 = never.
+    pub absorb_distance: f64,
 }
 
 /// Regularisation of the point-vortex kernel.
@@ -470,6 +473,12 @@ impl Case {
             w.merge_radius,
             w.merge_radius > 0.0 && w.merge_radius <= 10.0,
             "must be in (0, 10] (core radii)".to_string(),
+        );
+        c.rule(
+            "wake.absorb_distance",
+            w.absorb_distance,
+            (0.0..=0.5).contains(&w.absorb_distance),
+            "must be in [0, 0.5] (panel lengths; 0 = never absorb)".to_string(),
         );
 
         let dt = self.numerics.dt;

@@ -139,6 +139,8 @@ pub struct RunSummary {
     pub wake_removed_circulation: f64,
     /// Wake particles mirrored back across the body after crossing it in a step (`wake.reflect_crossings`).
     pub wake_reflections: usize,
+    /// Wake particles absorbed into the body's bound circulation (`wake.absorb_distance`).
+    pub wake_absorbed: usize,
     /// Wall-clock time of the run (s), all segments of a resumed run together: the one field in which two
     /// runs of the same case (or a resumed and an uninterrupted one) differ.
     pub wall_time_s: f64,
@@ -355,6 +357,7 @@ fn drive(
         wake_removed_particles: sim.fluid().far_wake().removed_count(),
         wake_removed_circulation: sim.fluid().far_wake().removed_circulation(),
         wake_reflections: sim.fluid().reflections(),
+        wake_absorbed: sim.fluid().absorbed().0,
         wall_time_s: started.elapsed().as_secs_f64(),
         coupling_iterations_mean: tally.iterations_sum as f64 / total.max(1) as f64,
         coupling_iterations_max: tally.iterations_max,

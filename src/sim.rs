@@ -269,6 +269,7 @@ impl Simulation {
         if self.case.wake.reflect_crossings {
             self.fluid.reflect_crossings(1);
         }
+        self.fluid.absorb_near_body(self.case.wake.absorb_distance, 1);
         if self.case.health.wake_crossing
             && let Some(c) = self.fluid.wake_crossing(1)
         {

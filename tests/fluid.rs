@@ -958,3 +958,100 @@ fn vortex_force_loads_follow_the_vortex_impulse() {
     assert!(p40 > 10.0 * v40, "pressure {p40} against vortex force {v40}");
     assert!(order_h > 0.7, "pressure loads: {p20} then {p40}");
 }
+
+/// A particle on the body joins its bound circulation: the body takes the particle's circulation (Kelvin to
+/// round-off), and the potential-jump history is shifted so that the loads book no impulse for it. The
+/// impulse theorem (force integral + vortex impulse = constant) then moves across the absorption by rho Gamma
+/// times the particle's distance from the panel, at most rho Gamma `within` h, where without the shift the
+/// unsteady term would book the whole circulation as moved from the trailing edge to the particle,
+/// rho Gamma |r_p - r_TE|.
+#[test]
+fn a_particle_on_the_body_joins_its_bound_circulation() {
+    use swimfsi::fluid::LoadModel;
+    let n = 20;
+    let h = CHORD / n as f64;
+    let mut case = swimfsi::Case::default();
+    case.fluid.density = RHO;
+    case.fluid.load_model = LoadModel::VortexForce;
+    case.wake.core_radius = 0.1 * h;
+    let p = FluidParams::from_case(&case);
+    let dt = 0.2 * h / U;
+    let steps = 40;
+    let mut absorbed_at = None;
+    let mut fluid = PanelMethod::new(p, n + 1, steps + 2, Box::new(DirectSum::new(p.kernel)));
+    // The plate moves head first (-x) at U through still fluid.
+    let mut s = State::new(n + 1);
+    let set = |s: &mut State, t: f64| {
+        for i in 0..=n {
+            s.x[i] = i as f64 * h - U * t;
+            s.u[i] = -U;
+        }
+    };
+    let impulse = |f: &PanelMethod| {
+        let (bx, by, bg) = f.bound_vortices();
+        let w = f.wake();
+        let mut p = [0.0; 2];
+        for ((x, y), g) in bx.iter().zip(by).zip(bg).chain(w.x.iter().zip(&w.y).zip(&w.gamma)) {
+            p[0] += RHO * g * y;
+            p[1] -= RHO * g * x;
+        }
+        p
+    };
+    set(&mut s, 0.0);
+    fluid.start(0.0, &s.body()).unwrap();
+    // One particle 0.3 panels above the middle of panel 8, which the plate passes under; it is absorbed
+    // at step 20 with the largest distance allowed, half a panel.
+    let within = 0.5;
+    let gamma = 0.001;
+    let mut particle = Particles::with_capacity(1);
+    particle.push(8.5 * h, 0.3 * h, gamma);
+    fluid.set_wake(&particle);
+    let p0 = impulse(&fluid);
+    let (mut integral, mut previous) = ([0.0; 2], None);
+    let mut residual = Vec::new();
+    let mut te_distance = 0.0;
+    for k in 1..=steps {
+        let t = k as f64 * dt;
+        set(&mut s, t);
+        let force = fluid.solve(t, dt, &s.body()).unwrap().force;
+        let before = previous.unwrap_or(force);
+        for d in 0..2 {
+            integral[d] += 0.5 * (before[d] + force[d]) * dt;
+        }
+        previous = Some(force);
+        let absorbed = fluid.absorb_near_body(if k == 20 { within } else { 0.0 }, 1);
+        if absorbed > 0 {
+            assert_eq!(absorbed, 1, "only the particle comes near the panels");
+            let w = fluid.wake();
+            te_distance = (w.x[0] - s.x[n]).hypot(w.y[0] - s.y[n]);
+            absorbed_at = Some(k);
+        }
+        fluid.commit();
+        let (b, w) = fluid.circulation();
+        assert!((b + w).abs() < 1e-14, "Kelvin after step {k}: {b} + {w}");
+        let p = impulse(&fluid);
+        residual.push([integral[0] + p[0] - p0[0], integral[1] + p[1] - p0[1]]);
+    }
+    let absorbed_at: usize = absorbed_at.expect("the particle stays within half a panel");
+    assert_eq!(fluid.absorbed(), (1, gamma));
+    // The residual oscillates with the period of the particle passing one collocation point (5 steps, the
+    // loads' O(h) error for a vortex this close to the panels): compare its means over one period.
+    let mean = |from: usize| {
+        let w = &residual[from..from + 5];
+        [
+            w.iter().map(|r| r[0]).sum::<f64>() / 5.0,
+            w.iter().map(|r| r[1]).sum::<f64>() / 5.0,
+        ]
+    };
+    // residual[k - 1] is after step k; the loads take the absorption in the two steps after it.
+    let (before, after) = (mean(absorbed_at - 6), mean(absorbed_at + 2));
+    let jump = (after[0] - before[0]).hypot(after[1] - before[1]);
+    let bound_by_distance = RHO * gamma * within * h;
+    let naive = RHO * gamma * te_distance;
+    println!(
+        "impulse-theorem residual across the absorption (means over 5 steps): {jump:.3e}; \
+         rho Gamma within h = {bound_by_distance:.3e}, rho Gamma |r_p - r_TE| = {naive:.3e}"
+    );
+    assert!(jump < bound_by_distance, "{jump} against {bound_by_distance}");
+    assert!(naive > 10.0 * bound_by_distance);
+}

@@ -306,10 +306,19 @@ fn case_selects_the_evaluator_and_validates_the_tolerance() {
         "tolerance = 0.0",
         "merge_radius = -1.0",
         "remove_distance = 0.0",
+        "absorb_distance = -0.1",
+        "absorb_distance = 0.6",
     ] {
         let e = Case::from_toml_str(&format!("[wake]\n{bad}\n"), "t").unwrap_err();
         assert!(e.to_string().contains("wake."), "{e}");
     }
+    let e = Case::from_toml_str("[wake]\nabsorb_distance = 0.6\n", "t")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("wake.absorb_distance") && e.contains("0.6") && e.contains("[0, 0.5]"),
+        "{e}"
+    );
     assert_eq!(
         order_for_tolerance(1e-6, 0.5),
         FastSum::new(gaussian(), FastSumParams::default()).order()

@@ -41,6 +41,13 @@
 //!   Second order for one velocity evaluation per step, where a Runge–Kutta stage would need the body
 //!   solution at intermediate times (a full coupled solve each). Its weak instability for pure rotation
 //!   grows like (omega dt)^4 per step, below Euler's (omega dt)^2.
+//! - **Absorption at the body** ([`PanelMethod::absorb_near_body`], `wake.absorb_distance`): after a step, a
+//!   particle closer to a panel (all but the last) than a fraction of its length joins the bound
+//!   circulation, lumped onto the panel's end nodes, with the potential-jump history shifted to match so
+//!   that no load is impulsive. A zero-thickness body resolves nothing finer than a panel: a particle its
+//!   tail sweeps back onto it would otherwise settle on its surface and, with a small core, drive the
+//!   collocation point next to it. Kelvin's theorem still holds to round-off; the vortex impulse jumps by
+//!   rho Gamma times the particle's distance from the panel, which vanishes with the panels.
 //! - **Linear system**: the (N+1) x (N+1) influence system (N no-penetration rows plus Kelvin) is rebuilt on
 //!   the current geometry each solve and solved either by an in-place LU factorisation or by the paper's
 //!   Newton iteration X <- X (2I - A X) from the previous step's inverse
@@ -337,6 +344,8 @@ pub struct PanelMethod {
     capacity: usize,
     far: FarWake,
     reflections: usize,
+    /// Particles absorbed into the bound circulation since the start, and their circulation (m^2/s).
+    absorbed_total: (usize, f64),
 
     // Committed state at time t_c.
     started: bool,
@@ -365,6 +374,9 @@ pub struct PanelMethod {
     trial_key: Option<(f64, f64)>,
     solved: Option<(f64, f64)>,
     shed: [f64; 3],
+    /// Particles of the trial wake that join the bound circulation at the commit: (particle, panel, the
+    /// fraction along the panel of the particle's nearest point on it, circulation (m^2/s)).
+    absorbing: Vec<(usize, usize, f64, f64)>,
     gamma: Vec<f64>,
     mu: Vec<f64>,
     node_x: Vec<f64>,
@@ -411,6 +423,7 @@ impl PanelMethod {
             capacity: wake_capacity,
             far: FarWake::new(params.far_wake, wake_capacity),
             reflections: 0,
+            absorbed_total: (0, 0.0),
             started: false,
             t_c: 0.0,
             dt_c: 0.0,
@@ -434,6 +447,7 @@ impl PanelMethod {
             trial_key: None,
             solved: None,
             shed: [0.0; 3],
+            absorbing: Vec::with_capacity(wake_capacity),
             gamma: vec![0.0; nodes],
             mu: zn(),
             node_x: vec![0.0; nodes],
@@ -553,6 +567,7 @@ impl PanelMethod {
                 capacity: self.capacity,
             });
         }
+        self.absorbing.clear();
         self.prepare_wake(dt, body);
         self.geometry(t_new, body)?;
         let n = self.n;
@@ -781,6 +796,7 @@ impl PanelMethod {
                 );
             }
         }
+        self.remove_absorbed();
         let [sx, sy, gs] = self.shed;
         self.wake.push(sx, sy, gs);
         if self.p.far_wake.is_active() {
@@ -827,6 +843,7 @@ impl PanelMethod {
             self.wake_v[k] += v;
         }
 
+        self.bind_absorbed();
         self.mu2.copy_from_slice(&self.mu1);
         self.mu1.copy_from_slice(&self.mu);
         self.history = (self.history + 1).min(2);
@@ -916,6 +933,8 @@ impl PanelMethod {
         w.usize(self.far.removed_count());
         w.f64(self.far.removed_circulation());
         w.usize(self.reflections);
+        w.usize(self.absorbed_total.0);
+        w.f64(self.absorbed_total.1);
     }
 
     /// Restores what [`PanelMethod::save_state`] wrote, bit for bit; the next solve starts as it would have
@@ -965,6 +984,7 @@ impl PanelMethod {
         let removed = r.usize("far-wake removed count")?;
         self.far.set_removed(removed, r.f64()?);
         self.reflections = r.usize("wake reflections")?;
+        self.absorbed_total = (r.usize("wake absorptions")?, r.f64()?);
         // The frozen mask is a function of the wake and the committed body.
         self.far.flag_frozen(&self.wake, &self.bound_x, &self.bound_y);
         self.trial.clear();
@@ -1021,6 +1041,133 @@ impl PanelMethod {
     /// Wake particles mirrored back by [`PanelMethod::reflect_crossings`] since the start.
     pub fn reflections(&self) -> usize {
         self.reflections
+    }
+
+    /// Marks for absorption into the bound circulation every wake particle that lies, at the new time of the
+    /// last solve, closer to a panel than `within` times that panel's length (dimensionless; the last
+    /// `skip_tail_panels` panels, at least the last, where the near wake is shed, are not tested), and returns how many. Call
+    /// after a successful [`PanelMethod::solve`] and before [`PanelMethod::commit`], which absorbs them.
+    ///
+    /// Why: a zero-thickness body enforces no penetration at its collocation points only, so within a
+    /// fraction of a panel its discrete field does not resolve a particle's image, and a particle that the
+    /// moving body sweeps onto its surface can settle there and, with a small kernel core, induce an
+    /// unbounded velocity at a collocation point. Absorbed, the particle and the part of the bound sheet that
+    /// images it, whose circulation is opposite, leave the flow together: the far field changes by a dipole of
+    /// moment at most 2 Gamma `within` h, which vanishes with the panels. Kelvin's theorem keeps the total
+    /// at zero (the bound circulation takes the particle's), and the commit shifts the potential-jump
+    /// history as if the particle's circulation had always been bound at its nearest point on the panel
+    /// (lumped onto the panel's end nodes), so that neither load model sees an impulsive dmu/dt; the vortex
+    /// impulse then jumps by rho Gamma times the particle's distance from that point, at most `within` h.
+    pub fn absorb_near_body(&mut self, within: f64, skip_tail_panels: usize) -> usize {
+        self.absorbing.clear();
+        if self.solved.is_none() || within <= 0.0 || self.trial.len() != self.wake.len() {
+            return 0;
+        }
+        let n = self.n;
+        // The trailing-edge node carries no vortex to lump onto: the last panel is never tested.
+        let tested = n.saturating_sub(skip_tail_panels.max(1));
+        if tested == 0 {
+            return 0;
+        }
+        let (xs, ys) = (&self.node_x[..=tested], &self.node_y[..=tested]);
+        let reach = within * self.len[..tested].iter().fold(0.0_f64, |a, &l| a.max(l));
+        let (lo_x, hi_x) = xs
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
+        let (lo_y, hi_y) = ys
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &y| (a.min(y), b.max(y)));
+        for k in 0..self.trial.len() {
+            let (px, py) = (self.trial.x[k], self.trial.y[k]);
+            if px < lo_x - reach || px > hi_x + reach || py < lo_y - reach || py > hi_y + reach {
+                continue;
+            }
+            // The panel nearest in units of its own length.
+            let mut best: Option<(usize, f64, f64)> = None;
+            for j in 0..tested {
+                let (ax, ay) = (xs[j], ys[j]);
+                let (dx, dy) = (xs[j + 1] - ax, ys[j + 1] - ay);
+                let l2 = dx * dx + dy * dy;
+                let along = (((px - ax) * dx + (py - ay) * dy) / l2).clamp(0.0, 1.0);
+                let (ex, ey) = (px - ax - along * dx, py - ay - along * dy);
+                let ratio = (ex * ex + ey * ey).sqrt() / l2.sqrt();
+                if ratio < within && best.is_none_or(|(_, _, r)| ratio < r) {
+                    best = Some((j, along, ratio));
+                }
+            }
+            if let Some((j, along, _)) = best {
+                self.absorbing.push((k, j, along, self.trial.gamma[k]));
+            }
+        }
+        self.absorbing.len()
+    }
+
+    /// Wake particles absorbed into the bound circulation since the start
+    /// ([`PanelMethod::absorb_near_body`]), and their total circulation (m^2/s).
+    pub fn absorbed(&self) -> (usize, f64) {
+        self.absorbed_total
+    }
+
+    /// The commit's first part of [`PanelMethod::absorb_near_body`], once the committed wake's velocities
+    /// are evaluated: the marked particles leave the wake and its two velocity histories. Their contribution
+    /// to the other particles' next convection, already evaluated, stays for that one step, as a far-wake
+    /// merge's does.
+    fn remove_absorbed(&mut self) {
+        if self.absorbing.is_empty() {
+            return;
+        }
+        // Every array covers the committed wake here (its velocities were just evaluated).
+        let m = self.wake.len();
+        let (mut next, mut keep) = (0, 0);
+        for i in 0..m {
+            if self.absorbing.get(next).is_some_and(|a| a.0 == i) {
+                next += 1;
+                continue;
+            }
+            for a in [
+                &mut self.wake.x,
+                &mut self.wake.y,
+                &mut self.wake.gamma,
+                &mut self.wake_u,
+                &mut self.wake_v,
+                &mut self.wake_u_old,
+                &mut self.wake_v_old,
+            ] {
+                a[keep] = a[i];
+            }
+            keep += 1;
+        }
+        for a in [
+            &mut self.wake.x,
+            &mut self.wake.y,
+            &mut self.wake.gamma,
+            &mut self.wake_u,
+            &mut self.wake_v,
+            &mut self.wake_u_old,
+            &mut self.wake_v_old,
+        ] {
+            a.truncate(keep);
+        }
+        self.n_old = self.wake_u_old.len();
+    }
+
+    /// The commit's second part of [`PanelMethod::absorb_near_body`], before the solved step becomes the
+    /// history: the absorbed circulation joins the solved node vortices, lumped onto the end nodes of each
+    /// particle's panel in proportion to its nearest point, and the solved and the committed potential jumps
+    /// (the history of the next step's dmu/dt) with them.
+    fn bind_absorbed(&mut self) {
+        let n = self.n;
+        for &(_, j, along, g) in &self.absorbing {
+            self.gamma[j] += (1.0 - along) * g;
+            self.gamma[j + 1] += along * g;
+            for (i, w) in (j..n).map(|i| (i, if i == j { 1.0 - along } else { 1.0 })) {
+                self.mu[i] -= w * g;
+                self.mu1[i] -= w * g;
+            }
+            self.absorbed_total.0 += 1;
+            self.absorbed_total.1 += g;
+        }
+        self.absorbing.clear();
     }
 
     /// The first particle from index `from` on that crossed one of the panels but the last `skip_tail_panels`
