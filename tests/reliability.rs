@@ -475,15 +475,16 @@ fn an_absurd_feedback_gain_stretches_the_body() {
 
 #[test]
 fn a_tiny_stiffness_under_feedback_loses_the_structural_newton() {
-    // EI = 0.01 N m^2 < chi = 7.5: a negative effective stiffness; the shape runs away until the structural
-    // solve fails, by Newton non-convergence or a singular Newton matrix depending on the path.
+    // EI = 0.01 N m^2 < chi = 7.5: a negative effective stiffness; the shape runs away until the coupled
+    // solve fails, by structural Newton non-convergence, a singular Newton matrix or fluid and structure no
+    // longer agreeing, depending on the path.
     let case = FAIL_BASE.replace("elements = 8\n", "elements = 8\nbending_stiffness = 0.01\n")
         + "[numerics]\nduration = 0.8\n[actuation.feedback]\ndelay = 0.1\n";
     assert_fails(
         "soft",
         &case,
-        "newton_not_converged|structure",
-        "structural Newton did not converge|singular structural matrix",
+        "newton_not_converged|structure|coupling_not_converged",
+        "structural Newton did not converge|singular structural matrix|coupling did not converge",
     );
 }
 
@@ -501,25 +502,34 @@ fn a_far_too_large_step_on_a_passive_body_creates_energy() {
 #[test]
 fn a_wake_blown_back_over_the_body_is_caught() {
     // The heave rig in a stream from tail to head: the particles shed at the tail are carried back along the
-    // body and one crosses it. Without the mirroring the health check stops the run ...
+    // body. With neither absorption nor mirroring one crosses it and the health check stops the run ... (a
+    // core of 0.08 panels: the default 0.0025 m is 0.02 of these 8 elements' panels, and with it the
+    // particles sliding along the body pull it apart, which the stretch check catches)
     let case = format!(
-        "{FAIL_BASE}[actuation]\nkind = \"heave\"\n[fluid]\nstream_velocity = [-1.0, 0.0]\n[numerics]\nduration = 0.5\n"
+        "{FAIL_BASE}[actuation]\nkind = \"heave\"\n[fluid]\nstream_velocity = [-1.0, 0.0]\n[numerics]\nduration = 0.5\n\
+         [wake]\ncore_radius = 0.01\n"
     );
     assert_fails(
         "blown-back",
-        &format!("{case}[wake]\nreflect_crossings = false\n"),
+        &format!("{case}reflect_crossings = false\nabsorb_distance = 0.0\n"),
         "wake_crossed_body",
         "crossed body panel",
     );
-    // ... with it (the default) every crossing particle is mirrored back, counted, and the run finishes.
-    let d = scratch("blown-back-mirrored");
-    let p = write_case(&d, &case);
-    let out = d.join("out");
-    let o = run(&["run", p.to_str().unwrap(), "--out", out.to_str().unwrap()]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let s: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let finishes = |name: &str, case: &str| -> serde_json::Value {
+        let d = scratch(name);
+        let p = write_case(&d, case);
+        let out = d.join("out");
+        let o = run(&["run", p.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
+    };
+    // ... mirrored, every crossing particle is sent back, counted, and the run finishes ...
+    let s = finishes("blown-back-mirrored", &format!("{case}absorb_distance = 0.0\n"));
     assert!(s["wake_reflections"].as_u64().unwrap() > 0, "{s}");
+    // ... and with the default absorption the particles join the body before they cross it.
+    let s = finishes("blown-back-absorbed", &case);
+    assert!(s["wake_absorbed"].as_u64().unwrap() > 0, "{s}");
+    assert_eq!(s["wake_reflections"].as_u64().unwrap(), 0, "{s}");
 }
 
 /// The health checks are quiet on healthy runs: the reference swimmer and a strongly bent passive body at

@@ -73,7 +73,14 @@ fn added_mass_operator_makes_the_coupling_converge() {
         "with M_add: mean {} max {worst} iterations per step",
         total as f64 / 100.0
     );
-    assert!(worst <= 12, "{worst} iterations");
+    // 10.9 on average and 13 at most with the lattice shedding rule, whose new particle sits 0.14 panels from
+    // the last collocation point (the quarter-panel rule's half a panel took 8 to 12): the circulatory
+    // response, which M_add leaves out, is the stronger the nearer it is.
+    assert!(
+        total <= 12 * 100 && worst <= 15,
+        "mean {} max {worst} iterations",
+        total as f64 / 100.0
+    );
 
     let mut plain = Simulation::new(&c).unwrap();
     plain.set_coupling(coupling_params(&c, false));

@@ -282,7 +282,9 @@ fn skipped_targets_are_left_alone_and_the_others_unchanged() {
 
 #[test]
 fn case_selects_the_evaluator_and_validates_the_tolerance() {
-    let case = Case::default();
+    // The reference sum uses DELTA as its core.
+    let core = format!("[wake]\ncore_radius = {DELTA}\n");
+    let case = Case::from_toml_str(&core, "t").unwrap();
     let (p, ur, vr) = reference_1e4();
     let mut w = evaluator_from_case(&case);
     let (u, v) = self_velocity(w.as_mut(), p);
@@ -291,7 +293,7 @@ fn case_selects_the_evaluator_and_validates_the_tolerance() {
         l2 > 0.0 && l2 <= case.wake.tolerance,
         "default case must use the fast sum within tolerance"
     );
-    let direct = Case::from_toml_str("[wake]\nsummation = \"direct\"\n", "t").unwrap();
+    let direct = Case::from_toml_str(&format!("{core}summation = \"direct\"\n"), "t").unwrap();
     let mut w = evaluator_from_case(&direct);
     assert_eq!(self_velocity(w.as_mut(), p), (ur.clone(), vr.clone()));
     // Fast with the algebraic kernel: the reference direct sum, bit for bit.
