@@ -670,9 +670,25 @@ impl Beam {
     fn newton(&mut self, eval: &Eval, t: f64) -> Result<StepReport, BeamError> {
         self.ws.start.copy_from(&self.ws.delta);
         match self.newton_from(eval, t, false) {
-            Err(BeamError::NewtonNotConverged { .. }) if eval.dynamic.is_some() => {
+            Err(BeamError::NewtonNotConverged { iterations: first, .. }) if eval.dynamic.is_some() => {
                 self.ws.delta.copy_from(&self.ws.start);
-                self.newton_from(eval, t, true)
+                // Both attempts count: the report is the step's cost.
+                match self.newton_from(eval, t, true) {
+                    Ok(mut report) => {
+                        report.newton_iterations += first;
+                        Ok(report)
+                    }
+                    Err(BeamError::NewtonNotConverged {
+                        t,
+                        iterations,
+                        residual,
+                    }) => Err(BeamError::NewtonNotConverged {
+                        t,
+                        iterations: iterations + first,
+                        residual,
+                    }),
+                    Err(e) => Err(e),
+                }
             }
             result => result,
         }

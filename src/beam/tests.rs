@@ -334,8 +334,9 @@ fn failed_step_resets_the_trial() {
     let mut beam = Beam::new(p, BeamState::arc(&params(10, 1e6, 0.0), 1.0, 0.0)).unwrap();
     let before = beam.state().clone();
     let err = beam.solve_step(0.05, &loads).unwrap_err();
+    // One iteration in each attempt: plain Newton, then the retry with backtracking; both are counted.
     assert!(
-        matches!(err, BeamError::NewtonNotConverged { iterations: 1, .. }),
+        matches!(err, BeamError::NewtonNotConverged { iterations: 2, .. }),
         "{err:?}"
     );
     assert_eq!(beam.trial(), &before);

@@ -17,14 +17,14 @@
 //!   fluid over the last step (Katz & Plotkin §13.8 place it at 0.2..0.3 of that path), measured from a
 //!   point a_h ahead of the node on the last panel (tangent t_N). Vortices at the nodes with midpoint
 //!   collocation are the classical quarter/three-quarter lumped-vortex scheme shifted by a quarter panel.
-//!   [`Shedding::QuarterPanel`] (the default) keeps a_h at a quarter panel. [`Shedding::Lattice`] chooses
+//!   [`Shedding::QuarterPanel`] keeps a_h at a quarter panel. [`Shedding::Lattice`] (the default) chooses
 //!   a_h so that the particle lies at the distance from the last collocation point that balances the near
 //!   wake's particles against the body's vortex row for the step's particle spacing ([`shedding`]): half a
 //!   panel when the wake moves one panel per step (where both rules agree), 0.14 panels when it moves much
 //!   less, as the swimmer's does. On the rigid plate at U dt = h / 10 the quarter-panel rule's lift is 7.9 %
 //!   above Theodorsen's, the lattice rule's 3.4 % (3.0 % at U dt = h). The lattice rule needs a kernel core
-//!   well below 0.14 panels, and on the free swimmer such a core exposes the body to old particles that
-//!   its tail sweeps back onto its surface ([`shedding`]), so it is not yet the default. When the
+//!   of about 0.05 panels or less, and such a core exposes the body to old particles that its tail sweeps
+//!   back onto its surface: hence the absorption below. When the
 //!   relative path is shorter than a panel the new particle lies on the last panel, between the last
 //!   collocation point and the node, until it is convected. The extra
 //!   equation is Kelvin's theorem, sum(Gamma_i) + Gamma_s + Gamma_wake = 0, so the total circulation stays

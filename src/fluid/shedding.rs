@@ -30,13 +30,14 @@
 //! `wake.core_radius` below about 0.05 h (on the plate at U dt = h / 10, 20 panels: lift 3.4 % above
 //! Theodorsen with cores of 0.02 h and below, 5.6 % with 0.2 h).
 //!
-//! Why it is not the default: the free swimmer at low speed sweeps its tail back through its own recent
-//! wake, and particles end up within micrometres of its panels (the crossing mirror keeps them on their
-//! side, not away from it). A core of 0.2 h (the default 0.01 m at 20 elements) blunts them; a core small
-//! enough for this rule does not: the Fig. 2 case at 40 elements with a 0.00125 m core (0.05 h) gathers
-//! 300 such particles on its rear panels from t = 6.75 s on and then accelerates from 0.09 to 0.49 m/s
-//! within 2 s while its tail amplitude falls, against a smooth 0.15-0.24 m/s at 20 elements. A treatment of
-//! particles that reach the body (absorbing them into the bound circulation) has to come first.
+//! The free swimmer at low speed sweeps its tail back through its own recent wake, and particles end up
+//! within micrometres of its panels (the crossing mirror keeps them on their side, not away from it). A
+//! core of 0.2 h blunts them; a core small enough for this rule does not: the Fig. 2 case at 40 elements
+//! with a 0.00125 m core (0.05 h) gathers 300 such particles on its rear panels from t = 6.75 s on and then
+//! accelerates from 0.09 to 0.49 m/s within 2 s. With the particles that come within 0.1 h of a panel
+//! absorbed into the bound circulation (`wake.absorb_distance`, [`super::PanelMethod::absorb_near_body`])
+//! the same run gives V-bar = 0.1265 m/s over 6.9-12 s against 0.1270 at 20 elements, and this rule is
+//! the default.
 
 /// Distance d / h (panel lengths) between the last collocation point and the newly shed particle that
 /// balances the near wake against the body's vortex row, the root of (*) in the module docs.
