@@ -864,6 +864,37 @@ fn fast_wake_matches_direct_on_a_long_heaving_run() {
 // ---------------------------------------------------------------------------------------------------------
 // Impulse theorem.
 
+/// Trapezoidal integral of the total force on the body over the steps (N s per unit span); the first step
+/// takes its own force at both ends.
+#[derive(Default)]
+struct ForceIntegral {
+    sum: [f64; 2],
+    previous: Option<[f64; 2]>,
+}
+
+impl ForceIntegral {
+    fn add(&mut self, force: [f64; 2], dt: f64) {
+        let before = self.previous.unwrap_or(force);
+        for d in 0..2 {
+            self.sum[d] += 0.5 * (before[d] + force[d]) * dt;
+        }
+        self.previous = Some(force);
+    }
+}
+
+/// The discretisation's vortex impulse rho sum Gamma_k (y_k, -x_k) over bound vortices and wake particles
+/// (N s per unit span).
+fn vortex_impulse(f: &PanelMethod, rho: f64) -> [f64; 2] {
+    let (bx, by, bg) = f.bound_vortices();
+    let w = f.wake();
+    let mut p = [0.0; 2];
+    for ((x, y), g) in bx.iter().zip(by).zip(bg).chain(w.x.iter().zip(&w.y).zip(&w.gamma)) {
+        p[0] += rho * g * y;
+        p[1] -= rho * g * x;
+    }
+    p
+}
+
 /// Largest |integral of the total force + P(t) - P(0)| over the run relative to the largest |integral of the
 /// force|, P = rho sum Gamma (y, -x) the impulse of the node vortices and the wake, for a body that swims
 /// head first at 0.2 m/s into still water while a travelling wave y = A(s) sin(2 pi (f t - s / L)) runs down
@@ -899,34 +930,20 @@ fn impulse_residual(model: swimfsi::fluid::LoadModel, panels: usize, dt: f64, du
             s.v[i] = r * env * w * ph.cos() + rd * env * ph.sin();
         }
     };
-    let impulse = |f: &PanelMethod| {
-        let (bx, by, bg) = f.bound_vortices();
-        let w = f.wake();
-        let mut p = [0.0; 2];
-        for ((x, y), g) in bx.iter().zip(by).zip(bg).chain(w.x.iter().zip(&w.y).zip(&w.gamma)) {
-            p[0] += rho * g * y;
-            p[1] -= rho * g * x;
-        }
-        p
-    };
+    let impulse = |f: &PanelMethod| vortex_impulse(f, rho);
     set(&mut s, 0.0);
     fluid.start(0.0, &s.body()).unwrap();
     let p0 = impulse(&fluid);
-    let (mut integral, mut previous) = ([0.0; 2], None);
+    let mut integral = ForceIntegral::default();
     let (mut residual, mut scale) = (0.0f64, 0.0f64);
     for k in 1..=steps {
         let t = k as f64 * dt;
         set(&mut s, t);
-        let force = fluid.solve(t, dt, &s.body()).unwrap().force;
-        let before = previous.unwrap_or(force);
-        for d in 0..2 {
-            integral[d] += 0.5 * (before[d] + force[d]) * dt;
-        }
-        previous = Some(force);
+        integral.add(fluid.solve(t, dt, &s.body()).unwrap().force, dt);
         fluid.commit();
         let p = impulse(&fluid);
-        residual = residual.max((integral[0] + p[0] - p0[0]).hypot(integral[1] + p[1] - p0[1]));
-        scale = scale.max(integral[0].hypot(integral[1]));
+        residual = residual.max((integral.sum[0] + p[0] - p0[0]).hypot(integral.sum[1] + p[1] - p0[1]));
+        scale = scale.max(integral.sum[0].hypot(integral.sum[1]));
     }
     residual / scale
 }
@@ -987,16 +1004,7 @@ fn a_particle_on_the_body_joins_its_bound_circulation() {
             s.u[i] = -U;
         }
     };
-    let impulse = |f: &PanelMethod| {
-        let (bx, by, bg) = f.bound_vortices();
-        let w = f.wake();
-        let mut p = [0.0; 2];
-        for ((x, y), g) in bx.iter().zip(by).zip(bg).chain(w.x.iter().zip(&w.y).zip(&w.gamma)) {
-            p[0] += RHO * g * y;
-            p[1] -= RHO * g * x;
-        }
-        p
-    };
+    let impulse = |f: &PanelMethod| vortex_impulse(f, RHO);
     set(&mut s, 0.0);
     fluid.start(0.0, &s.body()).unwrap();
     // One particle 0.3 panels above the middle of panel 8, which the plate passes under; it is absorbed
@@ -1007,18 +1015,13 @@ fn a_particle_on_the_body_joins_its_bound_circulation() {
     particle.push(8.5 * h, 0.3 * h, gamma);
     fluid.set_wake(&particle);
     let p0 = impulse(&fluid);
-    let (mut integral, mut previous) = ([0.0; 2], None);
+    let mut integral = ForceIntegral::default();
     let mut residual = Vec::new();
     let mut te_distance = 0.0;
     for k in 1..=steps {
         let t = k as f64 * dt;
         set(&mut s, t);
-        let force = fluid.solve(t, dt, &s.body()).unwrap().force;
-        let before = previous.unwrap_or(force);
-        for d in 0..2 {
-            integral[d] += 0.5 * (before[d] + force[d]) * dt;
-        }
-        previous = Some(force);
+        integral.add(fluid.solve(t, dt, &s.body()).unwrap().force, dt);
         let absorbed = fluid.absorb_near_body(if k == 20 { within } else { 0.0 }, 1);
         if absorbed > 0 {
             assert_eq!(absorbed, 1, "only the particle comes near the panels");
@@ -1030,7 +1033,7 @@ fn a_particle_on_the_body_joins_its_bound_circulation() {
         let (b, w) = fluid.circulation();
         assert!((b + w).abs() < 1e-14, "Kelvin after step {k}: {b} + {w}");
         let p = impulse(&fluid);
-        residual.push([integral[0] + p[0] - p0[0], integral[1] + p[1] - p0[1]]);
+        residual.push([integral.sum[0] + p[0] - p0[0], integral.sum[1] + p[1] - p0[1]]);
     }
     let absorbed_at: usize = absorbed_at.expect("the particle stays within half a panel");
     assert_eq!(fluid.absorbed(), (1, gamma));

@@ -120,6 +120,7 @@ pub mod theory;
 pub use added_mass::{AddedMass, added_mass};
 
 use crate::config::LinearSolver;
+use crate::wake::far::min_max;
 use crate::wake::{DirectSum, FarWake, FarWakeParams, Kernel, Particles, WakeVelocity};
 use linear::{DenseLu, NewtonInverse};
 use nalgebra::{DMatrix, DVector};
@@ -1071,12 +1072,7 @@ impl PanelMethod {
         }
         let (xs, ys) = (&self.node_x[..=tested], &self.node_y[..=tested]);
         let reach = within * self.len[..tested].iter().fold(0.0_f64, |a, &l| a.max(l));
-        let (lo_x, hi_x) = xs
-            .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
-        let (lo_y, hi_y) = ys
-            .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &y| (a.min(y), b.max(y)));
+        let ((lo_x, hi_x), (lo_y, hi_y)) = (min_max(xs), min_max(ys));
         for k in 0..self.trial.len() {
             let (px, py) = (self.trial.x[k], self.trial.y[k]);
             if px < lo_x - reach || px > hi_x + reach || py < lo_y - reach || py > hi_y + reach {
@@ -1108,6 +1104,19 @@ impl PanelMethod {
         self.absorbed_total
     }
 
+    /// The committed wake's per-particle arrays: positions, circulations and both velocity histories.
+    fn wake_arrays(&mut self) -> [&mut Vec<f64>; 7] {
+        [
+            &mut self.wake.x,
+            &mut self.wake.y,
+            &mut self.wake.gamma,
+            &mut self.wake_u,
+            &mut self.wake_v,
+            &mut self.wake_u_old,
+            &mut self.wake_v_old,
+        ]
+    }
+
     /// The commit's first part of [`PanelMethod::absorb_near_body`], once the committed wake's velocities
     /// are evaluated: the marked particles leave the wake and its two velocity histories. Their contribution
     /// to the other particles' next convection, already evaluated, stays for that one step, as a far-wake
@@ -1124,28 +1133,12 @@ impl PanelMethod {
                 next += 1;
                 continue;
             }
-            for a in [
-                &mut self.wake.x,
-                &mut self.wake.y,
-                &mut self.wake.gamma,
-                &mut self.wake_u,
-                &mut self.wake_v,
-                &mut self.wake_u_old,
-                &mut self.wake_v_old,
-            ] {
+            for a in self.wake_arrays() {
                 a[keep] = a[i];
             }
             keep += 1;
         }
-        for a in [
-            &mut self.wake.x,
-            &mut self.wake.y,
-            &mut self.wake.gamma,
-            &mut self.wake_u,
-            &mut self.wake_v,
-            &mut self.wake_u_old,
-            &mut self.wake_v_old,
-        ] {
+        for a in self.wake_arrays() {
             a.truncate(keep);
         }
         self.n_old = self.wake_u_old.len();
@@ -1367,12 +1360,7 @@ impl PanelMethod {
         // 5% of its size, holds them all (a point that leaves it is still evaluated, by the tree walk).
         let n = self.n;
         let (bx, by) = (&body.x[..=n], &body.y[..=n]);
-        let (x0, x1) = bx
-            .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
-        let (y0, y1) = by
-            .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &y| (a.min(y), b.max(y)));
+        let ((x0, x1), (y0, y1)) = (min_max(bx), min_max(by));
         let margin = 0.05 * (x1 - x0).max(y1 - y0);
         self.evaluator.focus(x0 - margin, x1 + margin, y0 - margin, y1 + margin);
         self.trial_key = Some(key);

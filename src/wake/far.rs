@@ -278,7 +278,8 @@ fn centre_and_length(x: &[f64], y: &[f64]) -> ([f64; 2], f64) {
     (centre, length)
 }
 
-fn min_max(v: &[f64]) -> (f64, f64) {
+/// (smallest, largest) of `v`; (inf, -inf) when empty.
+pub(crate) fn min_max(v: &[f64]) -> (f64, f64) {
     v.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &x| {
         (lo.min(x), hi.max(x))
     })
