@@ -1046,8 +1046,9 @@ impl PanelMethod {
 
     /// Marks for absorption into the bound circulation every wake particle that lies, at the new time of the
     /// last solve, closer to a panel than `within` times that panel's length (dimensionless; the last
-    /// `skip_tail_panels` panels, at least the last, where the near wake is shed, are not tested), and returns how many. Call
-    /// after a successful [`PanelMethod::solve`] and before [`PanelMethod::commit`], which absorbs them.
+    /// `skip_tail_panels` panels, and always the last one, where the near wake is shed, are not tested), and
+    /// returns how many. Call after a successful [`PanelMethod::solve`] and before [`PanelMethod::commit`],
+    /// which absorbs them.
     ///
     /// Why: a zero-thickness body enforces no penetration at its collocation points only, so within a
     /// fraction of a panel its discrete field does not resolve a particle's image, and a particle that the
@@ -1153,9 +1154,10 @@ impl PanelMethod {
         for &(_, j, along, g) in &self.absorbing {
             self.gamma[j] += (1.0 - along) * g;
             self.gamma[j + 1] += along * g;
-            for (i, w) in (j..n).map(|i| (i, if i == j { 1.0 - along } else { 1.0 })) {
-                self.mu[i] -= w * g;
-                self.mu1[i] -= w * g;
+            // mu_i = -(Gamma_0 + .. + Gamma_i): the panel itself takes node j's share, every later one all of it.
+            for mu in [&mut self.mu, &mut self.mu1] {
+                mu[j] -= (1.0 - along) * g;
+                mu[j + 1..n].iter_mut().for_each(|m| *m -= g);
             }
             self.absorbed_total.0 += 1;
             self.absorbed_total.1 += g;
