@@ -692,6 +692,35 @@ fn driver_writes_timeseries_and_summary() {
     );
     assert!(!out.join("summary.tmp").exists() && !out.join("timeseries.tmp").exists());
 
+    // A plate pitching by 1 rad at 3 Hz about mid-chord sweeps its tail through the particles it shed a moment
+    // before: the run stops there, says where, and keeps its rows; the previous run's summary is gone.
+    let pitching = "[fluid]\nstream_velocity = [1.0, 0.0]\n[wake]\ncore_radius = 0.005\n\
+                    [plate]\nmotion = \"pitch\"\namplitude = 1.0\nfrequency = 3.0\npitch_axis = 0.5\ndt = 0.02\nsteps = 300\n";
+    std::fs::write(&case, pitching).unwrap();
+    let r = std::process::Command::new(exe)
+        .arg("fluid")
+        .arg(&case)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        !r.status.success() && stderr.contains("crossed panel") && stderr.contains("step "),
+        "{stderr}"
+    );
+    let failure: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("failure.json")).unwrap()).unwrap();
+    let step = failure["step"].as_u64().unwrap();
+    assert!(step > 1 && step < 300, "failed at step {step}");
+    let partial = std::fs::read_to_string(out.join("timeseries.csv.partial")).unwrap();
+    assert_eq!(
+        partial.lines().count() as u64,
+        1 + (step - 1) / 8,
+        "header + the rows before the failure"
+    );
+    assert!(!out.join("summary.json").exists() && !out.join("timeseries.csv").exists());
+
     // Unknown keys and bad values are refused before any work, naming the key.
     for (bad, key) in [
         ("[plate]\nwobble = 1.0\n", "plate.wobble"),

@@ -2,6 +2,12 @@
 //! through the uniform stream `fluid.stream_velocity`; writes `DIR/timeseries.csv` and `DIR/summary.json`
 //! (each written to a temporary file, then renamed).
 //!
+//! Each step is checked: a failed solve, a non-finite load, a Kelvin defect above round-off (1e-9 of the
+//! summed magnitudes of all circulations) or, with `health.wake_crossing`, a wake particle crossing the plate (the
+//! driver neither mirrors nor absorbs particles: it is the bare panel method of the validation) stops the
+//! run with `DIR/failure.json` (what failed, at which step and time) and the rows so far in
+//! `DIR/timeseries.csv.partial`; no summary is written.
+//!
 //! Lift is the force component along the stream direction rotated +90 degrees, thrust the component
 //! against the stream, moment the counter-clockwise moment about the (heaving) pitch axis (a nose-up
 //! pitching moment is negative for a plate whose leading edge points upstream along -x); all per unit span.
@@ -60,35 +66,108 @@ pub fn run(case_path: &Path, out: &Path) -> anyhow::Result<()> {
         },
     )?;
 
+    // What a previous run into the same directory left must not be mistaken for this run's.
+    for stale in [
+        "summary.json",
+        "timeseries.csv",
+        "timeseries.csv.partial",
+        "failure.json",
+    ] {
+        let _ = std::fs::remove_file(out.join(stale));
+    }
     let clock = std::time::Instant::now();
     let dt = pl.dt;
     let mut csv = String::from("t,lift,thrust,moment,bound_circulation,wake_circulation,power\n");
     let (mut ts, mut lifts, mut thrusts) = (Vec::new(), Vec::new(), Vec::new());
     let mut kelvin: f64 = 0.0;
+    let fail = |csv: &str, step: usize, t: f64, what: String| -> anyhow::Error {
+        let failure = json!({ "error": what, "step": step, "t": t });
+        let written = std::fs::create_dir_all(out)
+            .map_err(anyhow::Error::from)
+            .and_then(|()| {
+                Ok(crate::io::write_atomic(
+                    &out.join("timeseries.csv.partial"),
+                    csv.as_bytes(),
+                )?)
+            })
+            .and_then(|()| {
+                let text = serde_json::to_string_pretty(&failure)?;
+                Ok(crate::io::write_atomic(&out.join("failure.json"), text.as_bytes())?)
+            });
+        match written {
+            Ok(()) => anyhow::anyhow!(
+                "{what} (step {step}, t = {t} s; rows so far in {}, diagnostics in failure.json)",
+                out.join("timeseries.csv.partial").display()
+            ),
+            Err(e) => anyhow::anyhow!("{what} (step {step}, t = {t} s); the partial output could not be written: {e}"),
+        }
+    };
     for k in 1..=pl.steps {
         let t = k as f64 * dt;
         plate.kinematics(t, &mut x, &mut y, &mut u, &mut v);
-        let loads = fluid
-            .solve(
-                t,
-                dt,
-                &BodyKinematics {
-                    x: &x,
-                    y: &y,
-                    u: &u,
-                    v: &v,
-                },
-            )
-            .with_context(|| format!("fluid solve at step {k}"))?;
+        let loads = match fluid.solve(
+            t,
+            dt,
+            &BodyKinematics {
+                x: &x,
+                y: &y,
+                u: &u,
+                v: &v,
+            },
+        ) {
+            Ok(loads) => loads,
+            Err(e) => return Err(fail(&csv, k, t, format!("fluid solve failed: {e}"))),
+        };
         let [fx, fy] = loads.force;
         let lift = -ey * fx + ex * fy;
         let thrust = -(ex * fx + ey * fy);
         let (h, _, _, _) = plate.state(t);
         let moment = loads.moment_about([pl.pitch_axis * pl.chord, h]);
         let power = loads.power;
+        if ![lift, thrust, moment, power].iter().all(|v| v.is_finite()) {
+            return Err(fail(
+                &csv,
+                k,
+                t,
+                format!("non-finite load: lift {lift}, thrust {thrust}, moment {moment}, power {power}"),
+            ));
+        }
+        if case.health.wake_crossing
+            && let Some(c) = fluid.wake_crossing(1)
+        {
+            return Err(fail(
+                &csv,
+                k,
+                t,
+                format!(
+                    "wake particle {} crossed panel {} of the plate, from ({:.6}, {:.6}) to ({:.6}, {:.6}) m \
+                     (health.wake_crossing = false turns this check off)",
+                    c.particle, c.panel, c.from[0], c.from[1], c.to[0], c.to[1]
+                ),
+            ));
+        }
         fluid.commit();
         let (bound, wake) = fluid.circulation();
         kelvin = kelvin.max((bound + wake).abs());
+        // Round-off grows with the sum of the magnitudes that were added, not with their signed total.
+        let magnitude: f64 = fluid
+            .wake()
+            .gamma
+            .iter()
+            .chain(fluid.bound_vortices().2)
+            .map(|g| g.abs())
+            .sum();
+        if (bound + wake).abs() > 1e-9 * magnitude.max(f64::MIN_POSITIVE) {
+            return Err(fail(
+                &csv,
+                k,
+                t,
+                format!(
+                    "Kelvin's theorem broken: bound + wake circulation = {:.3e} m^2/s against a total magnitude of {magnitude:.3e}",
+                    bound + wake
+                ),
+            ));
+        }
         ts.push(t);
         lifts.push(lift);
         thrusts.push(thrust);
