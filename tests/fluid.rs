@@ -659,13 +659,16 @@ fn driver_writes_timeseries_and_summary() {
     std::fs::write(&case, text).unwrap();
     let out = dir.join("out");
     let exe = env!("CARGO_BIN_EXE_swimfsi");
-    let status = std::process::Command::new(exe)
-        .arg("fluid")
-        .arg(&case)
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap();
+    let driver = || {
+        std::process::Command::new(exe)
+            .arg("fluid")
+            .arg(&case)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap()
+    };
+    let status = driver();
     assert!(status.status.success(), "{}", String::from_utf8_lossy(&status.stderr));
     let csv = std::fs::read_to_string(out.join("timeseries.csv")).unwrap();
     let mut lines = csv.lines();
@@ -697,13 +700,7 @@ fn driver_writes_timeseries_and_summary() {
     let pitching = "[fluid]\nstream_velocity = [1.0, 0.0]\n[wake]\ncore_radius = 0.005\n\
                     [plate]\nmotion = \"pitch\"\namplitude = 1.0\nfrequency = 3.0\npitch_axis = 0.5\ndt = 0.02\nsteps = 300\n";
     std::fs::write(&case, pitching).unwrap();
-    let r = std::process::Command::new(exe)
-        .arg("fluid")
-        .arg(&case)
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap();
+    let r = driver();
     let stderr = String::from_utf8_lossy(&r.stderr);
     assert!(
         !r.status.success() && stderr.contains("crossed panel") && stderr.contains("step "),
@@ -727,13 +724,7 @@ fn driver_writes_timeseries_and_summary() {
         ("[plate]\nchord = -1.0\n", "plate.chord"),
     ] {
         std::fs::write(&case, format!("[fluid]\nstream_velocity = [1.0, 0.0]\n{bad}")).unwrap();
-        let r = std::process::Command::new(exe)
-            .arg("fluid")
-            .arg(&case)
-            .arg("--out")
-            .arg(&out)
-            .output()
-            .unwrap();
+        let r = driver();
         assert!(!r.status.success());
         assert!(
             String::from_utf8_lossy(&r.stderr).contains(key),
@@ -743,13 +734,7 @@ fn driver_writes_timeseries_and_summary() {
     }
     // No stream: refused with the reason.
     std::fs::write(&case, "[plate]\nsteps = 10\n").unwrap();
-    let r = std::process::Command::new(exe)
-        .arg("fluid")
-        .arg(&case)
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap();
+    let r = driver();
     assert!(!r.status.success() && String::from_utf8_lossy(&r.stderr).contains("stream_velocity"));
     std::fs::remove_dir_all(&dir).ok();
 }
