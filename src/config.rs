@@ -16,15 +16,25 @@ pub const DEFAULT_CASE_TOML: &str = include_str!("cases/default.toml");
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Case {
+    /// `[structure]`: the beam (length, mass, stiffness, damping, elements).
     pub structure: Structure,
+    /// `[fluid]`: density, free stream, panel-method options, friction drag.
     pub fluid: Fluid,
+    /// `[wake]`: the vortex-particle kernel, its summation and far-wake management.
     pub wake: Wake,
+    /// `[actuation]`: which actuator drives the body, and the settings of each.
     pub actuation: Actuation,
+    /// `[initial]`: the starting bend and forward velocity.
     pub initial: Initial,
+    /// `[numerics]`: time step, duration, integrator and solver tolerances.
     pub numerics: Numerics,
+    /// `[analysis]`: the analysis window and the F1 used for tau/T1 and T/T1.
     pub analysis: Analysis,
+    /// `[output]`: time series, snapshots and checkpoints.
     pub output: Output,
+    /// `[plate]`: the rigid plate of the `swimfsi fluid` driver.
     pub plate: Plate,
+    /// `[health]`: the checks made after every step.
     pub health: Health,
 }
 
@@ -170,9 +180,13 @@ pub enum Summation {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Actuation {
+    /// Which actuator runs.
     pub kind: ActuationKind,
+    /// `[actuation.feedback]`: delayed curvature feedback.
     pub feedback: Feedback,
+    /// `[actuation.wave]`: the imposed travelling bending-moment wave.
     pub wave: Wave,
+    /// `[actuation.heave]`: the validation rig's leading-edge heave.
     pub heave: Heave,
 }
 

@@ -7,8 +7,8 @@
 
 use nalgebra::{DMatrix, DVector};
 
-/// LU factorisation P A = L U with partial pivoting ([`crate::linalg`]) in storage reused between
-/// factorisations.
+/// LU factorisation P A = L U with partial pivoting (the crate's in-place, allocation-free dense LU) in storage
+/// reused between factorisations.
 #[derive(Debug, Clone)]
 pub struct DenseLu {
     lu: DMatrix<f64>,
