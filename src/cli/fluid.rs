@@ -150,13 +150,14 @@ pub fn run(case_path: &Path, out: &Path) -> anyhow::Result<()> {
         let (bound, wake) = fluid.circulation();
         kelvin = kelvin.max((bound + wake).abs());
         // Round-off grows with the sum of the magnitudes that were added, not with their signed total.
-        let magnitude: f64 = fluid
+        let magnitude = fluid
             .wake()
             .gamma
             .iter()
             .chain(fluid.bound_vortices().2)
             .map(|g| g.abs())
-            .sum();
+            .sum::<f64>()
+            + fluid.far_wake().removed_circulation().abs();
         if (bound + wake).abs() > 1e-9 * magnitude.max(f64::MIN_POSITIVE) {
             return Err(fail(
                 &csv,
