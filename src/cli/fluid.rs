@@ -82,14 +82,9 @@ pub fn run(case_path: &Path, out: &Path) -> anyhow::Result<()> {
     let mut kelvin: f64 = 0.0;
     let fail = |csv: &str, step: usize, t: f64, what: String| -> anyhow::Error {
         let failure = json!({ "error": what, "step": step, "t": t });
-        let written = std::fs::create_dir_all(out)
+        // write_atomic creates the directory if the run had not yet.
+        let written = crate::io::write_atomic(&out.join("timeseries.csv.partial"), csv.as_bytes())
             .map_err(anyhow::Error::from)
-            .and_then(|()| {
-                Ok(crate::io::write_atomic(
-                    &out.join("timeseries.csv.partial"),
-                    csv.as_bytes(),
-                )?)
-            })
             .and_then(|()| {
                 let text = serde_json::to_string_pretty(&failure)?;
                 Ok(crate::io::write_atomic(&out.join("failure.json"), text.as_bytes())?)
