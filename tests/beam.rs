@@ -4,54 +4,13 @@
 //!
 //! Run: `cargo test --release --test beam`.
 
+mod common;
+
+use common::allocations::count_allocations;
+use common::fit::observed_order;
 use nalgebra::{DMatrix, DVector};
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 use std::f64::consts::PI;
 use swimfsi::beam::{AddedMass, Beam, BeamParams, BeamState, ModeKind, StepLoads, modal_analysis, natural_frequencies};
-
-// ---------------------------------------------------------------------------------------------------------
-// A counting allocator: counts only on a thread that asked for it, so parallel tests do not interfere.
-
-struct Counting;
-
-thread_local! {
-    static COUNTING: Cell<bool> = const { Cell::new(false) };
-    static COUNT: Cell<usize> = const { Cell::new(0) };
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        let _ = COUNTING.try_with(|c| {
-            if c.get() {
-                let _ = COUNT.try_with(|n| n.set(n.get() + 1));
-            }
-        });
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        let _ = COUNTING.try_with(|c| {
-            if c.get() {
-                let _ = COUNT.try_with(|n| n.set(n.get() + 1));
-            }
-        });
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
-
-fn count_allocations(f: impl FnOnce()) -> usize {
-    COUNT.with(|n| n.set(0));
-    COUNTING.with(|c| c.set(true));
-    f();
-    COUNTING.with(|c| c.set(false));
-    COUNT.with(|n| n.get())
-}
 
 // ---------------------------------------------------------------------------------------------------------
 
@@ -104,10 +63,6 @@ fn smooth_initial(p: &BeamParams, amplitude: f64) -> BeamState {
         .map(|i| amplitude * (PI * i as f64 / p.elements as f64).cos())
         .collect();
     BeamState::from_tangent_angles(p, [0.0, 0.0], &theta).unwrap()
-}
-
-fn observed_order(coarse_error: f64, fine_error: f64, refinement: f64) -> f64 {
-    (coarse_error / fine_error).ln() / refinement.ln()
 }
 
 // ---------------------------------------------------------------------------------------------------------

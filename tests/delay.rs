@@ -3,6 +3,9 @@
 //!
 //! `cargo test --release --test delay -- --nocapture` prints the measured figures.
 
+mod common;
+
+use common::fit::observed_order;
 use nalgebra::DMatrix;
 use std::f64::consts::PI;
 use swimfsi::delay::{Chart, ChartSpec, Critical, DelayError, DelaySystem, RankOneFamily, SdConfig, dsubdivision};
@@ -218,8 +221,10 @@ fn sd_error_converges_at_the_claimed_order() {
                         rel(pick(k).unwrap(), pick(exact).unwrap())
                     })
                     .collect();
-                let p1 = (errs[0] / errs[1]).log2();
-                let p2 = (errs[1] / errs[2]).log2();
+                let (p1, p2) = (
+                    observed_order(errs[0], errs[1], 2.0),
+                    observed_order(errs[1], errs[2], 2.0),
+                );
                 let claimed = order as f64 + 1.0;
                 println!("order {order}, tau/T1 = {x}, side {side}: errors {errs:?}, observed orders {p1:.2} {p2:.2}");
                 assert!(

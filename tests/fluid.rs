@@ -8,45 +8,17 @@
 //! of this discretisation is smallest there and falls with panels and steps refined together, while at a
 //! fixed panel count a smaller step alone converges to a limit with a first-order (in panels) error.
 
+mod common;
+
+use common::allocations::count_allocations;
+use common::fit::{fit_harmonic, orders_over_halvings};
 use nalgebra::DMatrix;
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 use std::f64::consts::PI;
 use swimfsi::config::{KernelKind, LinearSolver};
 use swimfsi::fluid::plate::{Motion, Plate};
 use swimfsi::fluid::theory;
 use swimfsi::fluid::{AddedMass, BodyKinematics, FluidParams, PanelMethod, added_mass};
 use swimfsi::wake::{DirectSum, FarWakeParams, FastSum, FastSumParams, Particles, WakeVelocity};
-
-// ---------------------------------------------------------------------------------------------------------
-// Allocation counting on the current thread (tests run in parallel threads).
-
-struct Counting;
-
-thread_local! {
-    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
-
-fn allocations() -> usize {
-    ALLOCATIONS.with(|c| c.get())
-}
 
 // ---------------------------------------------------------------------------------------------------------
 // Harness.
@@ -159,26 +131,6 @@ impl State {
     }
 }
 
-/// Least-squares fit y ~ a sin(w t) + b cos(w t) + c + d t (the trend absorbs the starting vortex's slow
-/// decay); returns (a, b).
-fn fit_harmonic(t: &[f64], y: &[f64], w: f64) -> (f64, f64) {
-    use nalgebra::{Matrix4, Vector4};
-    let mut m = Matrix4::zeros();
-    let mut r = Vector4::zeros();
-    for (&ti, &yi) in t.iter().zip(y) {
-        let phi = Vector4::new((w * ti).sin(), (w * ti).cos(), 1.0, ti - t[0]);
-        m += phi * phi.transpose();
-        r += phi * yi;
-    }
-    let c = m.lu().solve(&r).unwrap();
-    (c[0], c[1])
-}
-
-/// Observed order of an error sequence over successive halvings of h.
-fn orders(errors: &[f64]) -> Vec<f64> {
-    errors.windows(2).map(|e| (e[0] / e[1]).log2()).collect()
-}
-
 // ---------------------------------------------------------------------------------------------------------
 // Wagner.
 
@@ -224,12 +176,12 @@ fn impulsive_start_follows_wagner() {
     );
     let runs: Vec<(f64, f64, f64)> = [20, 40, 80].iter().map(|&n| wagner_error(n, 20.0, &wagner)).collect();
     let errors: Vec<f64> = runs.iter().map(|r| r.0).collect();
-    let p = orders(&errors);
+    let p = orders_over_halvings(&errors);
     println!("Wagner max error s in [1, 20], N = 20, 40, 80 (U dt = panel): {errors:?}, orders {p:?}");
     assert!(p.iter().all(|&p| p > 0.8), "error must fall at first order: {errors:?}");
     // The centre of pressure tends to the quarter chord (thin-aerofoil theory, at every s after the start).
     let cp: Vec<f64> = runs.iter().map(|r| (r.2 - 0.25).abs()).collect();
-    let pc = orders(&cp);
+    let pc = orders_over_halvings(&cp);
     println!("centre of pressure - c/4 at s = 20, N = 20, 40, 80: {cp:?} chords, orders {pc:?}");
     assert!(cp[0] < 0.02, "20 panels: centre of pressure {} chords off c/4", cp[0]);
     assert!(pc.iter().all(|&p| p > 0.8), "centre of pressure must converge: {cp:?}");
@@ -318,7 +270,7 @@ fn harmonic_heave_follows_theodorsen() {
         .iter()
         .map(|&n| (heave(2.0, n, 5.0, true).amplitude_ratio - 1.0).abs())
         .collect();
-    let p = orders(&errors);
+    let p = orders_over_halvings(&errors);
     println!("Theodorsen k = 2 amplitude error, N = 20, 40, 80: {errors:?}, orders {p:?}");
     assert!(
         p.iter().all(|&p| p > 0.8),
@@ -551,7 +503,7 @@ fn added_mass_of_a_heaving_plate() {
         );
         errors.push((total / exact - 1.0).abs());
     }
-    let p = orders(&errors);
+    let p = orders_over_halvings(&errors);
     println!("added-mass errors {errors:?}, orders {p:?}");
     // The discrete plate is a quarter panel longer at each end without the Kutta condition: error h / c.
     assert!(errors[1] < 1.01 / 20.0, "20 panels: error {}", errors[1]);
@@ -610,13 +562,14 @@ fn a_step_allocates_nothing_after_warm_up() {
         let t = k as f64 * dt;
         s.deforming(t);
         // DirectSum keeps its own copy of the sources, growing by doubling: 129..=256 particles need no growth.
-        let before = allocations();
-        for _ in 0..3 {
-            fluid.solve(t, dt, &s.body()).unwrap();
-        }
-        fluid.commit();
+        let allocations = count_allocations(|| {
+            for _ in 0..3 {
+                fluid.solve(t, dt, &s.body()).unwrap();
+            }
+            fluid.commit();
+        });
         if k > 130 {
-            counted += allocations() - before;
+            counted += allocations;
         }
     }
     assert_eq!(counted, 0, "allocations in 110 steps of 3 solves and a commit");

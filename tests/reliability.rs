@@ -5,6 +5,9 @@
 //! The run tests spawn the real binary on a tiny case (8 elements, 640 steps, over 300 wake particles so the
 //! fast multipole path is exercised); `cargo test --release --test reliability` takes well under a minute.
 
+mod common;
+
+use common::allocations::count_allocations;
 use proptest::prelude::*;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
@@ -14,39 +17,6 @@ use swimfsi::Case;
 use swimfsi::sweep::{Sweep, SweepError};
 
 const BIN: &str = env!("CARGO_BIN_EXE_swimfsi");
-
-/// Counts the allocations of the current thread while `COUNTING` is set (for the allocation-free step).
-struct Counting;
-
-thread_local! {
-    static COUNTING: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
-    static COUNT: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
-}
-
-fn note_allocation() {
-    let _ = COUNTING.try_with(|c| {
-        if c.get() {
-            let _ = COUNT.try_with(|n| n.set(n.get() + 1));
-        }
-    });
-}
-
-unsafe impl std::alloc::GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: std::alloc::Layout) -> *mut u8 {
-        note_allocation();
-        unsafe { std::alloc::System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: std::alloc::Layout) {
-        unsafe { std::alloc::System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: std::alloc::Layout, new_size: usize) -> *mut u8 {
-        note_allocation();
-        unsafe { std::alloc::System.realloc(ptr, layout, new_size) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
 
 /// The tiny swimmer of the restart tests: feedback, 8 elements, 640 steps, a checkpoint every 40 steps.
 const TINY: &str = r#"
@@ -65,10 +35,7 @@ delay = 0.1
 "#;
 
 fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("swimfsi-reliability-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    common::scratch::scratch_dir("reliability", name)
 }
 
 fn write_case(dir: &Path, text: &str) -> PathBuf {
@@ -555,13 +522,12 @@ fn the_checked_step_allocates_nothing() {
     for _ in 0..5 {
         sim.step().unwrap();
     }
-    COUNT.with(|n| n.set(0));
-    COUNTING.with(|c| c.set(true));
-    for _ in 0..50 {
-        sim.step().unwrap();
-    }
-    COUNTING.with(|c| c.set(false));
-    assert_eq!(COUNT.with(|n| n.get()), 0, "allocations in 50 steps");
+    let allocations = count_allocations(|| {
+        for _ in 0..50 {
+            sim.step().unwrap();
+        }
+    });
+    assert_eq!(allocations, 0, "allocations in 50 steps");
 }
 
 /// A particle carried across a panel by one step is caught; one that stays on its side is not.

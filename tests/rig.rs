@@ -1,24 +1,25 @@
-//! The validation rig (MODEL.md §2, §6 Fig. 4): a plate clamped at the head and heaved there,
+//! The validation rig (the paper's §3.1, Fig. 4): a plate clamped at the head and heaved there,
 //! y(0, t) = A sin(2 pi f t), in a uniform stream. Its own natural frequencies (clamped head), its
 //! tail-to-head amplitude ratio and its resonance at the first fluid-loaded natural frequency.
 //!
 //! `cargo test --release --test rig` took 20-27 s on the shared 2-core machine (the frequency scan, 12 short
 //! runs two at a time, is most of it).
 
+mod common;
+
+use common::fit::observed_order;
+use common::scratch::run_options;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use swimfsi::Case;
 use swimfsi::beam::{BeamParams, Support, natural_frequencies_supported};
 use swimfsi::coupling::{case_support, fluid_loaded_frequencies_supported};
-use swimfsi::run::{RunControl, RunError, RunOptions, resume_run, run_case_with};
+use swimfsi::run::{RunControl, RunError, resume_run, run_case_with};
 use swimfsi::sweep::{HEAVE_FREQUENCY_OVER_F1, Sweep, SweepOptions, run_sweep};
 
 fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("swimfsi-rig-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    common::scratch::scratch_dir("rig", name)
 }
 
 /// beta_n L of the n-th clamped-free Euler–Bernoulli mode: the root of cos x cosh x + 1 = 0 near
@@ -65,7 +66,9 @@ fn clamped_head_modes_in_vacuum_converge_to_the_cantilever_at_second_order() {
         })
         .collect();
     for k in 0..3 {
-        let orders: Vec<f64> = (0..2).map(|i| (errors[i][k] / errors[i + 1][k]).log2()).collect();
+        let orders: Vec<f64> = (0..2)
+            .map(|i| observed_order(errors[i][k], errors[i + 1][k], 2.0))
+            .collect();
         eprintln!(
             "mode {}: relative errors {:?}, orders {orders:?}",
             k + 1,
@@ -282,13 +285,8 @@ fn heave_run_resumed_inside_the_window_is_bit_identical() {
     let case = Case::from_toml_str(&text, "rig resume").unwrap();
     assert_eq!(case.total_steps(), 800);
     let d = scratch("resume");
-    let opts = |dir: &Path| RunOptions {
-        out: dir.to_path_buf(),
-        force: false,
-        progress: false,
-    };
     let whole = d.join("whole");
-    let reference = run_case_with(&case, &opts(&whole), &RunControl::default()).unwrap();
+    let reference = run_case_with(&case, &run_options(&whole), &RunControl::default()).unwrap();
     assert!(reference.amplitude_ratio.is_some() && reference.amplitude_ratio_harmonic.is_some());
 
     // Stop once a checkpoint inside the window (steps 401..800) exists.
@@ -306,13 +304,13 @@ fn heave_run_resumed_inside_the_window_is_bit_identical() {
             }
         })
     };
-    let first = run_case_with(&case, &opts(&parts), &RunControl { stop: Some(stop) });
+    let first = run_case_with(&case, &run_options(&parts), &RunControl { stop: Some(stop) });
     watcher.join().unwrap();
     match first {
         Err(RunError::Interrupted { step, .. }) => assert!((500..800).contains(&step), "stopped at {step}"),
         other => panic!("expected an interrupted run, got {:?}", other.map(|s| s.steps)),
     }
-    let resumed = resume_run(&opts(&parts), &RunControl::default()).unwrap();
+    let resumed = resume_run(&run_options(&parts), &RunControl::default()).unwrap();
     assert_eq!(resumed.amplitude_ratio, reference.amplitude_ratio);
     assert_eq!(resumed.amplitude_ratio_harmonic, reference.amplitude_ratio_harmonic);
     assert_eq!(
@@ -340,16 +338,7 @@ fn only_the_heave_rig_reports_an_amplitude_ratio() {
     )
     .unwrap();
     let d = scratch("swimmer");
-    let s = run_case_with(
-        &case,
-        &RunOptions {
-            out: d.join("out"),
-            force: false,
-            progress: false,
-        },
-        &RunControl::default(),
-    )
-    .unwrap();
+    let s = run_case_with(&case, &run_options(&d.join("out")), &RunControl::default()).unwrap();
     assert_eq!(s.amplitude_ratio, None);
     assert_eq!(s.amplitude_ratio_harmonic, None);
     let _ = std::fs::remove_dir_all(&d);

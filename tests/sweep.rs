@@ -1,6 +1,8 @@
 //! Sweeps: parallel results equal serial ones, an interrupted sweep resumes without rerunning finished
 //! points, and shards are disjoint, cover the sweep and collect into the unsharded results.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
@@ -33,9 +35,7 @@ output.timeseries_every = 4
 }
 
 fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("swimfsi-sweep-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
+    common::scratch::scratch_dir("sweep", name)
 }
 
 fn sweep(file: &Path, out: &Path, extra: &[&str]) {

@@ -2,6 +2,9 @@
 //! bad input refused before any step. Long paper runs are `#[ignore]` tests:
 //! `cargo test --release --test swimmer -- --ignored --nocapture`.
 
+mod common;
+
+use common::fit::observed_order;
 use swimfsi::Case;
 use swimfsi::coupling::fluid_loaded_frequencies;
 use swimfsi::sim::{Simulation, coupling_params};
@@ -191,8 +194,10 @@ fn momentum_of_body_and_fluid_is_conserved_and_kelvin_holds() {
         assert!(*circ < 1e-13, "total circulation {circ:e}");
         assert!(*drift < 1e-3, "{n} elements, dt / {r}: drift {drift}");
     }
-    let order = |a: f64, b: f64| (a / b).log2();
-    let (p1, p2) = (order(runs[1].2.0, runs[3].2.0), order(runs[3].2.0, runs[4].2.0));
+    let (p1, p2) = (
+        observed_order(runs[1].2.0, runs[3].2.0, 2.0),
+        observed_order(runs[3].2.0, runs[4].2.0, 2.0),
+    );
     eprintln!("drift: orders in dt {p1:.2}, {p2:.2}");
     assert!(
         p1 > 1.5 && p2 > 1.5,

@@ -3,6 +3,9 @@
 //! pictures and the animation of a short run take well under seconds, and (ignored, long) peak memory does
 //! not grow with the number of snapshots.
 
+mod common;
+
+use common::scratch::run_options;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;
@@ -14,10 +17,7 @@ use swimfsi::sim::Simulation;
 use swimfsi::viz;
 
 fn temp_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("swimfsi-viz-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    common::scratch::scratch_dir("viz", name)
 }
 
 /// A short swimmer: 10 elements, imposed wave (it moves from the first step), `duration` seconds.
@@ -131,11 +131,7 @@ fn schedule_keys_are_validated_and_converted() {
 fn a_run_writes_snapshots_and_refuses_to_mix_with_an_old_run() {
     let case = short_case(0.05, "[output]\nsnapshot_every = 8\n");
     let dir = temp_dir("run");
-    let opts = RunOptions {
-        out: dir.clone(),
-        force: false,
-        progress: false,
-    };
+    let opts = run_options(&dir);
     run_case(&case, &opts).unwrap();
     let r = SnapshotReader::open(&dir).unwrap();
     let steps: Vec<usize> = r.entries.iter().map(|e| e.step).collect();
@@ -219,15 +215,7 @@ fn an_independent_python_reader_parses_npy_vtp_and_pvd() {
     }
     let case = short_case(0.05, "[output]\nsnapshot_every = 10\n");
     let dir = temp_dir("python");
-    run_case(
-        &case,
-        &RunOptions {
-            out: dir.clone(),
-            force: false,
-            progress: false,
-        },
-    )
-    .unwrap();
+    run_case(&case, &run_options(&dir)).unwrap();
     let script = dir.join("check.py");
     std::fs::write(&script, PY_CHECK).unwrap();
     let last = SnapshotReader::open(&dir).unwrap().entries.len() - 1;
@@ -254,15 +242,7 @@ fn is_png(p: &Path) -> bool {
 fn plotting_and_animating_a_short_run_takes_well_under_seconds() {
     let case = short_case(0.25, "[output]\nsnapshot_every = 10\ntimeseries_every = 2\n");
     let dir = temp_dir("plot");
-    run_case(
-        &case,
-        &RunOptions {
-            out: dir.clone(),
-            force: false,
-            progress: false,
-        },
-    )
-    .unwrap();
+    run_case(&case, &run_options(&dir)).unwrap();
     assert_eq!(viz::detect(&dir).unwrap(), viz::ResultKind::Run);
     let started = Instant::now();
     let (files, notes) = viz::plot_run(&dir, &dir.join("plots")).unwrap();
@@ -298,15 +278,7 @@ fn plotting_and_animating_a_short_run_takes_well_under_seconds() {
 #[test]
 fn a_run_without_snapshots_plots_what_it_can_and_says_why() {
     let dir = temp_dir("nosnap");
-    run_case(
-        &short_case(0.05, ""),
-        &RunOptions {
-            out: dir.clone(),
-            force: false,
-            progress: false,
-        },
-    )
-    .unwrap();
+    run_case(&short_case(0.05, ""), &run_options(&dir)).unwrap();
     let (files, notes) = viz::plot_run(&dir, &dir.join("plots")).unwrap();
     assert_eq!(files.len(), 4);
     assert!(notes.iter().any(|n| n.contains("spine: skipped")), "{notes:?}");
