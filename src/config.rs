@@ -38,7 +38,7 @@ pub struct Case {
     pub health: Health,
 }
 
-/// The beam (MODEL.md §2).
+/// The beam (the paper's §2, Eq. 4-5).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Structure {
@@ -56,7 +56,7 @@ pub struct Structure {
     pub axial_stiffness: f64,
 }
 
-/// The surrounding fluid and its loads (MODEL.md §3).
+/// The surrounding fluid and its loads (the paper's §2: panel method, Kutta condition, loads, friction drag).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Fluid {
@@ -176,7 +176,7 @@ pub enum Summation {
     Fast,
 }
 
-/// What drives the body (MODEL.md §5). `kind` selects one of the sub-tables.
+/// What drives the body (the paper's Eq. 6 and 7 of §2, the heave rig of §3.1). `kind` selects one of the sub-tables.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Actuation {
@@ -240,7 +240,7 @@ pub struct Heave {
     pub frequency: f64,
 }
 
-/// The starting state (§2).
+/// The starting state (the paper's §2: a slight initial bend).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Initial {

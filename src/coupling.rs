@@ -1,4 +1,4 @@
-//! The quasi-monolithic fluid–structure step (MODEL.md §4; Durand et al. 2014).
+//! The quasi-monolithic fluid–structure step (the paper's §2; Durand et al. 2014).
 //!
 //! The fluid's added-mass operator M_add (the part of the panel loads proportional to the nodal
 //! accelerations, for the body alone on the geometry at the start of the step) enters the structural Newton

@@ -1,5 +1,6 @@
-//! What drives the body (MODEL.md §5): one small [`Actuator`] trait, with delayed curvature feedback, the
-//! imposed travelling wave and the prescribed leading-edge heave as implementations, and `()` for a passive body.
+//! What drives the body (the paper's Eq. 6 and 7 of §2, the heave rig of §3.1): one small [`Actuator`] trait,
+//! with delayed curvature feedback, the imposed travelling wave and the prescribed leading-edge heave as
+//! implementations, and `()` for a passive body.
 //!
 //! Sign convention (crate docs): a positive active moment bends the body towards positive curvature; the
 //! internal bending moment is EI (kappa + eta dkappa/dt) - M_a.

@@ -2,7 +2,7 @@
 
 /// Curvature (1/m) at each node of the parametric natural cubic spline (x(s), y(s)) through the nodes,
 /// parametrised by the cumulative chord length s from the head. Natural end conditions make the curvature
-/// zero at both ends, in agreement with the free-end conditions (MODEL.md §5).
+/// zero at both ends, in agreement with the free-end conditions (the paper's Eq. 5 and §2).
 ///
 /// Sign: kappa = d(theta)/ds with the tangent pointing from head to tail, positive counter-clockwise.
 /// Allocation-free: the work buffers are held by the struct and sized once.

@@ -1,5 +1,5 @@
-//! Analysis of a run: the body frame and swimming velocity (MODEL.md §1), and window statistics by FFT
-//! (mean forward velocity, dominant frequency, amplitude). Reused by `run` and by sweeps.
+//! Analysis of a run: the body frame and swimming velocity (the crate docs' conventions), and window
+//! statistics by FFT (mean forward velocity, dominant frequency, amplitude). Reused by `run` and by sweeps.
 
 mod spectrum;
 
@@ -96,7 +96,7 @@ pub fn summarise_window(v_par: &[f64], tail_lateral: &[f64], dt: f64) -> WindowS
     }
 }
 
-/// The heave rig's response over the analysis window (MODEL.md §6, Fig. 4).
+/// The heave rig's response over the analysis window (the paper's §3.1, Fig. 4).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct HeaveResponse {
     /// A_tail / A_head: half the peak-to-peak excursion of the tail's absolute y (inertial frame, node N) over

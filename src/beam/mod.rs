@@ -1,6 +1,6 @@
 //! The structure: a 2D co-rotational Euler–Bernoulli beam with lumped mass, Kelvin–Voigt bending damping and
 //! a distributed active moment, integrated by the Wood–Bossak–Zienkiewicz alpha scheme with Newton iterations
-//! (MODEL.md §2).
+//! (the paper's §2, Eq. 4-5; the conventions are the crate docs').
 //!
 //! ## Model
 //!

@@ -1,4 +1,4 @@
-//! `swimfsi reproduce FIGURE`: the paper's tables and figures from presets (MODEL.md §6), each writing its
+//! `swimfsi reproduce FIGURE`: the paper's tables and figures from presets (Table 1 and the figures of the paper's §3), each writing its
 //! data and its picture. Full presets use the paper's resolution and 2^14-step windows; `--quick` variants use
 //! coarse grids and short runs.
 
