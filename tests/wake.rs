@@ -186,8 +186,9 @@ fn focused_targets_match_direct_and_the_rest_are_the_tree_walk_s() {
 
 #[test]
 fn wide_cores_keep_the_near_field_exact() {
-    // Core radius 4x the particle spacing scale: the Gaussian cutoff (6.1 delta = 0.24 m) exceeds the leaf cells,
-    // so the opening criterion must keep every overlapping pair in the exact near field.
+    // Core radius 4x the sample's (0.04 m, about 5 particle spacings): the Gaussian cutoff (sqrt(ln(100 /
+    // tolerance)) = 4.3 delta = 0.17 m at the default tolerance 1e-6) is then as large as the tree's cells, so
+    // the opening criterion must keep every pair closer than it in the exact near field.
     let p = sample::wake_like(6000, DELTA);
     let k = Kernel::new(KernelKind::Gaussian, 4.0 * DELTA);
     let (ur, vr) = self_velocity(&mut DirectSum::new(k), &p);

@@ -3,9 +3,11 @@
 //! fluid added mass), for a free-free beam (the swimmer) or one clamped at the head (the heave rig, whose
 //! node 0 has x, y and theta held: [`Support::ClampedHead`]).
 //!
-//! With massless rotations (the default lumping) the rotational DOFs are condensed statically,
-//! K* = K_tt - K_tr K_rr^-1 K_rt, which is exact for the lumped model; the translational problem is then
-//! reduced to standard form by the Cholesky factor of the (positive definite) translational mass. The three
+//! With massless rotations (`rotary_inertia = 0`) the rotational DOFs are condensed statically,
+//! K* = K_tt - K_tr K_rr^-1 K_rt, which is exact for the lumped model, and the translational problem is
+//! reduced to standard form by the Cholesky factor of the (positive definite) translational mass; with the
+//! default lumping (rotary inertia [`super::DEFAULT_ROTARY_INERTIA`]) every DOF keeps its mass and the whole
+//! diagonal mass matrix is factored the same way. The three
 //! rigid-body modes of the free beam are dropped (a clamped beam has none); the remaining modes are classified
 //! as bending or axial by where their strain energy sits (the axial ones come from the in-extensibility
 //! penalty), and as rotary when their kinetic energy is mostly in the lumped rotary inertia (high-frequency
