@@ -25,17 +25,20 @@
 mod direct;
 pub mod far;
 mod fmm;
+mod free;
 pub mod sample;
 
 pub use direct::DirectSum;
 pub use far::{FarWake, FarWakeParams, FarWakeReport};
 pub use fmm::{FastSum, FastSumParams, GAUSSIAN_CUTOFF, MAX_ORDER, gaussian_cutoff, order_for_tolerance};
+pub use free::{Absorption, BodyNodes, Crossing, FirstStep, Wake, WakeState, WakeStateError, adams_bashforth_weights};
 
 use crate::Case;
 use crate::config::{KernelKind, Summation};
+use serde::{Deserialize, Serialize};
 
 /// Point vortices as structure of arrays: positions (m) and circulations (m^2/s).
-#[derive(Debug, Clone, Default, PartialEq)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct Particles {
     /// x positions (m).
     pub x: Vec<f64>,
