@@ -1,4 +1,6 @@
-//! The unsteady 2D panel method with a free vortex-particle wake (MODEL.md §3).
+//! The unsteady 2D panel method with a free vortex-particle wake: the fluid of Gross, Roux & Argentina (2019),
+//! §2 (point vortices at the panel ends, no penetration at the midpoints, the unsteady Kutta condition by
+//! shedding the trailing-edge vortex, the paper's Newton inverse), with the crate's conventions (crate docs).
 //!
 //! ## Discretisation
 //!
@@ -30,7 +32,7 @@
 //!   equation is Kelvin's theorem, sum(Gamma_i) + Gamma_s + Gamma_wake = 0, so the total circulation stays
 //!   at zero to solver round-off. (In doublet terms Gamma_s is minus the step's change of the trailing-edge
 //!   potential jump, the near-wake doublet panel lumped into its far end.)
-//! - **Free wake**: every particle moves with the local velocity (free stream + body vortices + wake, the
+//! - **Free wake** ([`Wake`]): every particle moves with the local velocity (free stream + body vortices + wake, the
 //!   desingularised kernel for everything that acts on particles). Time integration is the explicit
 //!   second-order Adams–Bashforth scheme (variable-step form). A new particle has no velocity history:
 //!   [`LoadModel::Pressure`] takes forward Euler for its first step; [`LoadModel::VortexForce`] takes the
@@ -52,7 +54,8 @@
 //!   the current geometry each solve and solved either by an in-place LU factorisation or by the paper's
 //!   Newton iteration X <- X (2I - A X) from the previous step's inverse
 //!   ([`crate::config::LinearSolver`]).
-//! - **Loads**, [`LoadModel::VortexForce`] (`fluid.load_model = "vortex-force"`): the forces on the discrete vortices, so that their
+//! - **Loads**, [`LoadModel::VortexForce`] (`fluid.load_model = "vortex-force"`, the default of a case): the
+//!   forces on the discrete vortices, so that their
 //!   sum is minus the rate of change of the discretisation's own vortex impulse
 //!   P = rho sum Gamma_k (y_k, -x_k) over node vortices and wake particles (the impulse theorem):
 //!   - the unsteady term rho (dmu_j/dt) l_j n_j on each panel, split half and half to its end nodes, with
@@ -71,7 +74,8 @@
 //!
 //!   Against the impulse of its own vortex system this conserves momentum to second order in dt on
 //!   prescribed heave, surge and a deforming travelling wave (`tests/fluid.rs`), at every panel count.
-//!   [`LoadModel::Pressure`] (the default) is the lumped-vortex Bernoulli pressure jump
+//!   [`LoadModel::Pressure`] (`"pressure"`, the paper's unsteady Bernoulli loads) is the lumped-vortex
+//!   Bernoulli pressure jump
 //!   `dp_j = rho [ dmu_j/dt - (v_t,j - V_t,j) Gamma_j / l_j ]` at the panel midpoints (v_t,j the mean
 //!   tangential fluid velocity, V_t,j the panel's own) plus the leading-edge suction (pi / 4) rho A^2 on node
 //!   0, A estimated from the first two node vortices ([`le_singularity`]): its sum misses the shed term
@@ -107,9 +111,18 @@
 //! ## Use within a coupled step
 //!
 //! [`PanelMethod::start`] once, then per step: [`PanelMethod::solve`] as often as the coupling iterates (the
-//! wake's trial positions at the new time are convected and handed to the evaluator once per new time),
-//! then [`PanelMethod::commit`]. Nothing allocates after construction as long as the wake stays within its
-//! capacity (beyond it, `solve` returns [`FluidError::WakeFull`]).
+//! wake's trial positions at the new time are convected and handed to the evaluator once per new time,
+//! [`Wake::convect_trial`]), optionally [`PanelMethod::reflect_crossings`] and
+//! [`PanelMethod::absorb_near_body`] on the accepted solve, then [`PanelMethod::commit`]. Nothing allocates
+//! after construction as long as the wake stays within its capacity (beyond it, `solve` returns
+//! [`FluidError::WakeFull`]). [`PanelMethod::state`] and [`PanelMethod::set_state`] give and take the
+//! committed state between steps as plain data ([`FluidState`]).
+//!
+//! ## Layout
+//!
+//! This file holds the parameters, the loads' type and the panel method's public operations; the phases of
+//! a solve and its trial and workspace are in `solve.rs`, the two load models in `loads.rs`, the committed
+//! state and the checkpoint section in `state.rs`.
 
 mod added_mass;
 pub mod linear;

@@ -6,7 +6,9 @@ use crate::config::KernelKind;
 use rayon::prelude::*;
 
 /// Squared distance (core radii squared) beyond which the Gaussian regularisation 1 - exp(-r^2 / delta^2)
-/// rounds to 1 (exp(-38) < 2^-54): those pairs are summed as point vortices with no loss, in vector lanes.
+/// rounds to 1 (exp(-38) < 2^-54), the direct sum's cutoff of sqrt(38) = 6.16 core radii: those pairs are
+/// summed as point vortices with no loss, in vector lanes. (The multipole method's near field uses its own,
+/// tolerance-dependent cutoff, `gaussian_cutoff`.)
 const POINT_VORTEX_BEYOND: f64 = 38.0;
 
 /// Direct summation over all sources; targets are split across threads in fixed-size chunks, so the result
@@ -127,7 +129,7 @@ mod tests {
         assert!((v[0] - 0.5 / std::f64::consts::PI).abs() < 1e-15);
     }
 
-    /// The vector lanes (point vortices beyond 6.2 core radii, AVX-512 reciprocals where available) against the
+    /// The vector lanes (point vortices beyond [`POINT_VORTEX_BEYOND`], AVX-512 reciprocals where available) against the
     /// kernel's own formula summed pair by pair, on a wake-like set with many close pairs, at the particles
     /// themselves and at points between them.
     #[test]

@@ -1,12 +1,17 @@
-//! The free vortex-particle wake: particles stored as structure of arrays, the desingularised kernel, and the
+//! The free vortex-particle wake: particles stored as structure of arrays, the desingularised kernel, the
 //! velocity evaluation behind one interface ([`WakeVelocity`]) so that a fast summation can replace the
-//! reference direct sum without touching the panel code.
+//! reference direct sum without touching the panel code, and the wake as one owner of all that ([`Wake`]).
 //!
-//! - [`DirectSum`]: every pair, exact to round-off, O(N M): the reference. With the Gaussian kernel the pairs
-//!   beyond 6.2 core radii, where the kernel is a point vortex to the last bit, go through vector lanes
-//!   (AVX-512 with Newton-refined reciprocals where the CPU has it, else AVX2 or portable code).
+//! - [`Wake`] ([`free`]): the particles, their Adams–Bashforth velocity history, the far-wake manager and the
+//!   evaluator, with the step's named operations (trial convection, reflection and absorption at the body,
+//!   acceptance with shedding and far-wake management) and its committed state as plain data ([`WakeState`]).
+//! - [`DirectSum`]: every pair, exact to round-off, O(N M): the reference. With the Gaussian kernel the sums run
+//!   in vector lanes (AVX-512 with Newton-refined reciprocals where the CPU has it, else AVX2 or portable
+//!   code); pairs farther apart than the distance where the Gaussian core rounds to a point vortex in double
+//!   precision (the direct sum's one cutoff, stated in `direct.rs`) skip the exponential.
 //! - [`FastSum`]: a fast multipole method (adaptive quadtree, complex Laurent/Taylor expansions of order p set
-//!   by a relative tolerance), exact Gaussian kernel in the near field, O(N) for the velocity at every particle
+//!   by a relative tolerance), exact Gaussian kernel in the near field, whose extent is [`gaussian_cutoff`] of
+//!   the tolerance (the multipole's one cutoff, stated there), O(N) for the velocity at every particle
 //!   and O(p log N) per extra target; all pairs directly below 800 particles, the
 //!   reference direct sum for the algebraic kernel.
 //!   Calling `add_velocity` with the prepared particles' own coordinate arrays (or equal copies) takes the full
@@ -25,7 +30,7 @@
 mod direct;
 pub mod far;
 mod fmm;
-mod free;
+pub mod free;
 pub mod sample;
 
 pub use direct::DirectSum;
