@@ -1,13 +1,9 @@
 //! The reference direct sum: every source on every target, O(N M), exact up to round-off.
 
-use super::fmm::{avx2_available, avx512_available, near_sum};
+use super::near_field::{POINT_VORTEX_BEYOND, avx2_available, avx512_available, near_sum};
 use super::{Kernel, Particles, WakeVelocity};
 use crate::config::KernelKind;
 use rayon::prelude::*;
-
-/// Squared distance (core radii squared) beyond which the Gaussian regularisation 1 - exp(-r^2 / delta^2)
-/// rounds to 1 (exp(-38) < 2^-54): those pairs are summed as point vortices with no loss, in vector lanes.
-const POINT_VORTEX_BEYOND: f64 = 38.0;
 
 /// Direct summation over all sources; targets are split across threads in fixed-size chunks, so the result
 /// does not depend on the thread count.
@@ -73,7 +69,7 @@ impl DirectSum {
         #[cfg(target_arch = "x86_64")]
         if self.avx512 {
             // SAFETY: AVX-512F support was checked at construction.
-            return unsafe { super::fmm::near_lanes_avx512(x, y, &s.x, &s.y, &s.gamma, cut2, inv_d2) };
+            return unsafe { super::near_field::near_lanes_avx512(x, y, &s.x, &s.y, &s.gamma, cut2, inv_d2) };
         }
         near_sum(x, y, &s.x, &s.y, &s.gamma, cut2, inv_d2, self.avx2)
     }

@@ -25,11 +25,13 @@
 mod direct;
 pub mod far;
 mod fmm;
+mod near_field;
 pub mod sample;
 
 pub use direct::DirectSum;
 pub use far::{FarWake, FarWakeParams, FarWakeReport};
-pub use fmm::{FastSum, FastSumParams, GAUSSIAN_CUTOFF, MAX_ORDER, gaussian_cutoff, order_for_tolerance};
+pub use fmm::{FastSum, FastSumParams, MAX_ORDER, order_for_tolerance};
+pub use near_field::{GAUSSIAN_CUTOFF, gaussian_cutoff};
 
 use crate::Case;
 use crate::config::{KernelKind, Summation};
