@@ -22,6 +22,9 @@ impl WakeVelocity for Unfocused {
     fn add_velocity(&self, x: &[f64], y: &[f64], u: &mut [f64], v: &mut [f64]) {
         self.0.add_velocity(x, y, u, v)
     }
+    fn add_self_velocity(&self, sources: &Particles, u: &mut [f64], v: &mut [f64]) {
+        self.0.add_self_velocity(sources, u, v)
+    }
 }
 
 struct Body {

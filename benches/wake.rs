@@ -14,7 +14,7 @@ fn full_eval(w: &mut dyn WakeVelocity, p: &Particles, u: &mut [f64], v: &mut [f6
     u.fill(0.0);
     v.fill(0.0);
     w.prepare(p);
-    w.add_velocity(&p.x, &p.y, u, v);
+    w.add_self_velocity(p, u, v);
 }
 
 fn bench(c: &mut Criterion) {

@@ -25,7 +25,7 @@ fn time_eval(w: &mut dyn WakeVelocity, p: &Particles, reps: usize) -> (f64, Vec<
         v.fill(0.0);
         let (t, c) = (Instant::now(), thread_cpu_seconds());
         w.prepare(p);
-        w.add_velocity(&p.x, &p.y, &mut u, &mut v);
+        w.add_self_velocity(p, &mut u, &mut v);
         let dt = match (cpu, c, thread_cpu_seconds()) {
             (true, Some(a), Some(b)) => b - a,
             _ => t.elapsed().as_secs_f64(),

@@ -27,7 +27,9 @@ fn eval(w: &dyn WakeVelocity, x: &[f64], y: &[f64]) -> (Vec<f64>, Vec<f64>) {
 
 fn self_velocity(w: &mut dyn WakeVelocity, p: &Particles) -> (Vec<f64>, Vec<f64>) {
     w.prepare(p);
-    eval(w, &p.x, &p.y)
+    let (mut u, mut v) = (vec![0.0; p.len()], vec![0.0; p.len()]);
+    w.add_self_velocity(p, &mut u, &mut v);
+    (u, v)
 }
 
 /// Relative L2 error and max error relative to the largest reference speed.
@@ -186,7 +188,7 @@ fn focused_targets_match_direct_and_the_rest_are_the_tree_walk_s() {
 
 #[test]
 fn wide_cores_keep_the_near_field_exact() {
-    // Core radius 4x the particle spacing scale: the Gaussian cutoff (6.1 delta = 0.24 m) exceeds the leaf cells,
+    // Core radius 4x the particle spacing scale: the Gaussian cutoff (4.29 delta = 0.17 m) exceeds the leaf cells,
     // so the opening criterion must keep every overlapping pair in the exact near field.
     let p = sample::wake_like(6000, DELTA);
     let k = Kernel::new(KernelKind::Gaussian, 4.0 * DELTA);
@@ -267,9 +269,17 @@ fn skipped_targets_are_left_alone_and_the_others_unchanged() {
         let mut f = FastSum::new(gaussian(), FastSumParams::default());
         f.prepare(&p);
         let xs = if shift == 0.0 { &p.x } else { &x };
-        let (u, v) = eval(&f, xs, &p.y);
+        let (u, v) = if shift == 0.0 {
+            self_velocity(&mut f, &p)
+        } else {
+            eval(&f, xs, &p.y)
+        };
         let (mut us, mut vs) = (vec![7.0; n], vec![7.0; n]);
-        f.add_velocity_skipping(xs, &p.y, &skip, &mut us, &mut vs);
+        if shift == 0.0 {
+            f.add_self_velocity_skipping(&p, &skip, &mut us, &mut vs);
+        } else {
+            f.add_velocity_skipping(xs, &p.y, &skip, &mut us, &mut vs);
+        }
         for i in 0..n {
             if skip[i] {
                 assert_eq!((us[i], vs[i]), (7.0, 7.0));
@@ -460,7 +470,7 @@ fn freeze_error(distance: f64, steps: usize) -> f64 {
             f.prepare(&p);
             u.fill(0.0);
             v.fill(0.0);
-            f.add_velocity_skipping(&p.x, &p.y, far.frozen(), &mut u, &mut v);
+            f.add_self_velocity_skipping(&p, far.frozen(), &mut u, &mut v);
             for &i in far.active() {
                 p.x[i] += 0.05 * u[i];
                 p.y[i] += 0.05 * v[i];

@@ -373,6 +373,9 @@ pub struct PanelMethod {
     // Trial state of the last solve.
     trial: Particles,
     trial_key: Option<(f64, f64)>,
+    /// Whether a trial particle was mirrored (`reflect_crossings`) since the evaluator took the trial wake, so
+    /// that the trial positions are no longer the evaluator's sources.
+    trial_mirrored: bool,
     solved: Option<(f64, f64)>,
     shed: [f64; 3],
     /// Particles of the trial wake that join the bound circulation at the commit: (particle, panel, the
@@ -446,6 +449,7 @@ impl PanelMethod {
             have_inverse: false,
             trial: Particles::with_capacity(wake_capacity),
             trial_key: None,
+            trial_mirrored: false,
             solved: None,
             shed: [0.0; 3],
             absorbing: Vec::with_capacity(wake_capacity),
@@ -784,17 +788,15 @@ impl PanelMethod {
         if previous > 0 {
             // The frozen flags of the last management still index these particles.
             let frozen = self.far.frozen();
-            if frozen.is_empty() {
-                self.evaluator
-                    .add_velocity(&self.wake.x, &self.wake.y, &mut self.wake_u, &mut self.wake_v);
-            } else {
-                self.evaluator.add_velocity_skipping(
-                    &self.wake.x,
-                    &self.wake.y,
-                    frozen,
-                    &mut self.wake_u,
-                    &mut self.wake_v,
-                );
+            let (u, v) = (&mut self.wake_u, &mut self.wake_v);
+            match (self.trial_mirrored, frozen.is_empty()) {
+                (false, true) => self.evaluator.add_self_velocity(&self.trial, u, v),
+                (false, false) => self.evaluator.add_self_velocity_skipping(&self.trial, frozen, u, v),
+                // A mirrored particle is not where the evaluator has its source: at the positions themselves.
+                (true, true) => self.evaluator.add_velocity(&self.wake.x, &self.wake.y, u, v),
+                (true, false) => self
+                    .evaluator
+                    .add_velocity_skipping(&self.wake.x, &self.wake.y, frozen, u, v),
             }
         }
         self.remove_absorbed();
@@ -880,7 +882,7 @@ impl PanelMethod {
         self.wake_v.clear();
         self.wake_v.resize(m, uy);
         self.evaluator
-            .add_velocity(&self.wake.x, &self.wake.y, &mut self.wake_u, &mut self.wake_v);
+            .add_self_velocity(&self.wake, &mut self.wake_u, &mut self.wake_v);
         let kernel = self.p.kernel;
         for k in 0..m {
             for i in 0..=self.n {
@@ -1030,8 +1032,11 @@ impl PanelMethod {
         while let Some((k, j, e1)) = self.find_crossing(skip_tail_panels, from) {
             let (dx, dy) = (self.node_x[j + 1] - self.node_x[j], self.node_y[j + 1] - self.node_y[j]);
             let l = dx.hypot(dy);
+            let before = (self.trial.x[k], self.trial.y[k]);
             self.trial.x[k] += 2.0 * e1 * dy / l;
             self.trial.y[k] -= 2.0 * e1 * dx / l;
+            // A mirror shorter than the rounding leaves the particle where the evaluator has it.
+            self.trial_mirrored |= (self.trial.x[k], self.trial.y[k]) != before;
             count += 1;
             from = k + 1;
         }
@@ -1357,6 +1362,7 @@ impl PanelMethod {
             self.trial.y.push(self.wake.y[k] + dt * dv);
         }
         self.evaluator.prepare(&self.trial);
+        self.trial_mirrored = false;
         // Every coupling iteration of this step evaluates the trial wake at the collocation points and nodes of
         // a body that moves little within the step: the box around this first trial body, with a margin of
         // 5% of its size, holds them all (a point that leaves it is still evaluated, by the tree walk).

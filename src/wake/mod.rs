@@ -9,8 +9,8 @@
 //!   by a relative tolerance), exact Gaussian kernel in the near field, O(N) for the velocity at every particle
 //!   and O(p log N) per extra target; all pairs directly below 800 particles, the
 //!   reference direct sum for the algebraic kernel.
-//!   Calling `add_velocity` with the prepared particles' own coordinate arrays (or equal copies) takes the full
-//!   FMM path; any other targets (body points) walk the tree one by one.
+//!   [`WakeVelocity::add_self_velocity`] takes the full FMM path; any other targets (body points) walk the tree
+//!   one by one.
 //! - [`evaluator_from_case`]: the evaluator a case file asks for (`wake.summation`, `wake.tolerance`).
 //! - [`FarWake`] ([`far`]): optional freezing, removal and merging of far particles, with the removed
 //!   circulation accounted for.
@@ -135,8 +135,8 @@ impl Kernel {
 
 /// Velocity evaluation of a set of source vortices at target points.
 ///
-/// `prepare` is called once per set of source positions (e.g. to build a tree); `add_velocity` may then be
-/// called many times (wake convection, body points inside the coupling iterations).
+/// `prepare` is called once per set of source positions (e.g. to build a tree); `add_self_velocity` (wake
+/// convection) and `add_velocity` (body points inside the coupling iterations) may then be called many times.
 pub trait WakeVelocity: Send + Sync {
     /// Takes the sources for the following evaluations.
     fn prepare(&mut self, sources: &Particles);
@@ -150,6 +150,22 @@ pub trait WakeVelocity: Send + Sync {
     fn add_velocity_skipping(&self, x: &[f64], y: &[f64], skip: &[bool], u: &mut [f64], v: &mut [f64]) {
         let _ = skip;
         self.add_velocity(x, y, u, v);
+    }
+
+    /// Adds the velocity (m/s) induced by the prepared sources at the prepared sources themselves to (u, v), one
+    /// entry per source in the order given to `prepare`. `sources` must be the set given to the last `prepare`
+    /// (or an equal copy): the caller states that the targets are the sources, so that an implementation may
+    /// take a path only valid there (the fast multipole method's O(N) self evaluation) without comparing arrays.
+    /// The default evaluates at the sources' positions with [`add_velocity`](Self::add_velocity).
+    fn add_self_velocity(&self, sources: &Particles, u: &mut [f64], v: &mut [f64]) {
+        self.add_velocity(&sources.x, &sources.y, u, v);
+    }
+
+    /// As [`add_self_velocity`](Self::add_self_velocity), with the sources flagged in `skip` needing no velocity
+    /// (as in [`add_velocity_skipping`](Self::add_velocity_skipping)). The default evaluates at the sources'
+    /// positions with `add_velocity_skipping`.
+    fn add_self_velocity_skipping(&self, sources: &Particles, skip: &[bool], u: &mut [f64], v: &mut [f64]) {
+        self.add_velocity_skipping(&sources.x, &sources.y, skip, u, v);
     }
 
     /// Announces many evaluations at targets inside the box [xmin, xmax] x [ymin, ymax] (m) for the

@@ -108,9 +108,6 @@ pub struct FastSum {
     use_direct: bool,
     /// Few sources: every pair summed with the near-field kernel code, no tree.
     all_pairs: bool,
-    /// Sources as prepared (original order), to recognise self evaluation.
-    src_x: Vec<f64>,
-    src_y: Vec<f64>,
     /// Sources in tree order.
     xs: Vec<f64>,
     ys: Vec<f64>,
@@ -163,8 +160,6 @@ impl FastSum {
             direct: DirectSum::new(kernel),
             use_direct: true,
             all_pairs: false,
-            src_x: Vec::new(),
-            src_y: Vec::new(),
             xs: Vec::new(),
             ys: Vec::new(),
             gs: Vec::new(),
@@ -220,8 +215,6 @@ impl WakeVelocity for FastSum {
         self.all_pairs = !self.use_direct && sources.len() < self.params.direct_below;
         if self.use_direct {
             self.direct.prepare(sources);
-            self.src_x.clear();
-            self.src_y.clear();
             return;
         }
         if self.all_pairs {
@@ -230,8 +223,6 @@ impl WakeVelocity for FastSum {
             self.gs.clone_from(&sources.gamma);
             return;
         }
-        self.src_x.clone_from(&sources.x);
-        self.src_y.clone_from(&sources.y);
         self.build_tree(sources);
         self.upward();
     }
@@ -248,9 +239,30 @@ impl WakeVelocity for FastSum {
         assert_eq!(skip.len(), x.len());
         self.add(x, y, Some(skip), u, v);
     }
+
+    fn add_self_velocity(&self, sources: &Particles, u: &mut [f64], v: &mut [f64]) {
+        self.add_self(sources, None, u, v);
+    }
+
+    fn add_self_velocity_skipping(&self, sources: &Particles, skip: &[bool], u: &mut [f64], v: &mut [f64]) {
+        assert_eq!(skip.len(), sources.len());
+        self.add_self(sources, Some(skip), u, v);
+    }
 }
 
 impl FastSum {
+    /// Adds the velocity at the prepared sources themselves not flagged in `skip` (the others are left
+    /// unchanged, except on the direct sum's path): the full FMM with a tree, else the pair sums at the sources'
+    /// positions, which are then the targets' too.
+    fn add_self(&self, sources: &Particles, skip: Option<&[bool]>, u: &mut [f64], v: &mut [f64]) {
+        if self.use_direct || self.all_pairs {
+            self.add(&sources.x, &sources.y, skip, u, v);
+        } else {
+            debug_assert_eq!(sources.len(), self.xs.len(), "not the prepared sources");
+            self.add_tree_self_velocity(skip, u, v);
+        }
+    }
+
     /// Adds the velocity at the targets not flagged in `skip` (the others are left unchanged).
     fn add(&self, x: &[f64], y: &[f64], skip: Option<&[bool]>, u: &mut [f64], v: &mut [f64]) {
         assert!(x.len() == y.len() && u.len() == x.len() && v.len() == x.len());
@@ -285,10 +297,6 @@ impl FastSum {
                 });
             return;
         }
-        if self.is_self(x, y) {
-            self.add_tree_self_velocity(skip, u, v);
-            return;
-        }
         // Each target costs microseconds here, so small chunks already keep every thread busy.
         x.par_chunks(POINT_CHUNK)
             .zip(y.par_chunks(POINT_CHUNK))
@@ -306,12 +314,5 @@ impl FastSum {
                     v[i] += dv;
                 }
             });
-    }
-
-    fn is_self(&self, x: &[f64], y: &[f64]) -> bool {
-        x.len() == self.src_x.len()
-            && !x.is_empty()
-            && (x.as_ptr() == self.src_x.as_ptr() || x == self.src_x.as_slice())
-            && y == self.src_y.as_slice()
     }
 }
