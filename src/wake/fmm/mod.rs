@@ -9,8 +9,8 @@
 //!   ([`gaussian_cutoff`]; the radii are stated in [`crate::wake::near_field`]). Closer pairs take the exact
 //!   Gaussian core in the near field. The error is then the truncation error plus 1% of the tolerance from the
 //!   cutoff; [`FastSumParams::tolerance`] sets p through [`order_for_tolerance`].
-//! - **Three uses**: [`WakeVelocity::prepare`] builds the tree and the multipoles (O(N p)).
-//!   [`WakeVelocity::add_self_velocity`] (the wake's own velocities) takes the full FMM: interaction lists,
+//! - **Preparation, then three ways to evaluate**: [`WakeVelocity::prepare`] builds the tree and the
+//!   multipoles (O(N p)). [`WakeVelocity::add_self_velocity`] (the wake's own velocities) takes the full FMM: interaction lists,
 //!   local expansions top down, and each particle's local expansion plus its near field, O(N).
 //!   [`WakeVelocity::add_velocity`] at any other targets (body points, a few at a time) walks the source tree
 //!   per target, O(p log N) each, or, inside the box announced by [`WakeVelocity::focus`], takes that box's
@@ -108,7 +108,7 @@ pub struct FastSum {
     use_direct: bool,
     /// Few sources: every pair summed with the near-field kernel code, no tree.
     all_pairs: bool,
-    /// Sources in tree order.
+    /// Sources in tree order (in their original order on the all-pairs path).
     xs: Vec<f64>,
     ys: Vec<f64>,
     gs: Vec<f64>,
@@ -118,7 +118,7 @@ pub struct FastSum {
     leaf_of: Vec<u32>,
     keys: Vec<(u64, u32)>,
     nodes: Vec<Node>,
-    /// Node ranges per level (BFS order): level l is nodes level_start[l]..level_start[l + 1].
+    /// Node ranges per level (BFS order): level l is nodes `level_start[l]..level_start[l + 1]`.
     level_start: Vec<usize>,
     multipole: Vec<C>,
     /// Binomial coefficients C(n, k) at n * (2 MAX_ORDER + 2) + k.
