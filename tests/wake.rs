@@ -27,7 +27,9 @@ fn eval(w: &dyn WakeVelocity, x: &[f64], y: &[f64]) -> (Vec<f64>, Vec<f64>) {
 
 fn self_velocity(w: &mut dyn WakeVelocity, p: &Particles) -> (Vec<f64>, Vec<f64>) {
     w.prepare(p);
-    eval(w, &p.x, &p.y)
+    let (mut u, mut v) = (vec![0.0; p.len()], vec![0.0; p.len()]);
+    w.add_self_velocity(p, &mut u, &mut v);
+    (u, v)
 }
 
 /// Relative L2 error and max error relative to the largest reference speed.
@@ -268,9 +270,17 @@ fn skipped_targets_are_left_alone_and_the_others_unchanged() {
         let mut f = FastSum::new(gaussian(), FastSumParams::default());
         f.prepare(&p);
         let xs = if shift == 0.0 { &p.x } else { &x };
-        let (u, v) = eval(&f, xs, &p.y);
+        let (u, v) = if shift == 0.0 {
+            self_velocity(&mut f, &p)
+        } else {
+            eval(&f, xs, &p.y)
+        };
         let (mut us, mut vs) = (vec![7.0; n], vec![7.0; n]);
-        f.add_velocity_skipping(xs, &p.y, &skip, &mut us, &mut vs);
+        if shift == 0.0 {
+            f.add_self_velocity_skipping(&p, &skip, &mut us, &mut vs);
+        } else {
+            f.add_velocity_skipping(xs, &p.y, &skip, &mut us, &mut vs);
+        }
         for i in 0..n {
             if skip[i] {
                 assert_eq!((us[i], vs[i]), (7.0, 7.0));
@@ -461,7 +471,7 @@ fn freeze_error(distance: f64, steps: usize) -> f64 {
             f.prepare(&p);
             u.fill(0.0);
             v.fill(0.0);
-            f.add_velocity_skipping(&p.x, &p.y, far.frozen(), &mut u, &mut v);
+            f.add_self_velocity_skipping(&p, far.frozen(), &mut u, &mut v);
             for &i in far.active() {
                 p.x[i] += 0.05 * u[i];
                 p.y[i] += 0.05 * v[i];

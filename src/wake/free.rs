@@ -138,6 +138,9 @@ pub struct Wake {
     // Trial, at the new time.
     trial: Particles,
     /// (committed time, dt) (s) of the trial positions the evaluator holds.
+    /// Whether a trial particle was mirrored ([`Wake::reflect_crossings`]) since the evaluator took the trial
+    /// wake, so that the trial positions are no longer the evaluator's sources.
+    trial_mirrored: bool,
     trial_key: Option<(f64, f64)>,
     absorbing: Vec<Absorption>,
 }
@@ -171,6 +174,7 @@ impl Wake {
             absorbed: (0, 0.0),
             trial: Particles::with_capacity(capacity),
             trial_key: None,
+            trial_mirrored: false,
             absorbing: Vec::with_capacity(capacity),
         }
     }
@@ -278,6 +282,7 @@ impl Wake {
             self.trial.y.push(self.particles.y[k] + dt * dv);
         }
         self.evaluator.prepare(&self.trial);
+        self.trial_mirrored = false;
         // Every coupling iteration of this step evaluates the trial wake at the collocation points and nodes of
         // a body that moves little within the step: the box around this first trial body, with a margin of
         // 5% of its size, holds them all (a point that leaves it is still evaluated, by the tree walk).
@@ -328,8 +333,11 @@ impl Wake {
         while let Some((k, j, e1)) = self.find_crossing(before, after, skip_tail_panels, from) {
             let (dx, dy) = (after.x[j + 1] - after.x[j], after.y[j + 1] - after.y[j]);
             let l = dx.hypot(dy);
+            let before = (self.trial.x[k], self.trial.y[k]);
             self.trial.x[k] += 2.0 * e1 * dy / l;
             self.trial.y[k] -= 2.0 * e1 * dx / l;
+            // A mirror shorter than the rounding leaves the particle where the evaluator has it.
+            self.trial_mirrored |= (self.trial.x[k], self.trial.y[k]) != before;
             count += 1;
             from = k + 1;
         }
@@ -422,7 +430,7 @@ impl Wake {
         self.v.clear();
         self.v.resize(m, uy);
         self.evaluator
-            .add_velocity(&self.particles.x, &self.particles.y, &mut self.u, &mut self.v);
+            .add_self_velocity(&self.particles, &mut self.u, &mut self.v);
         let kernel = self.kernel;
         for k in 0..m {
             for (i, &g) in node_circulation.iter().enumerate() {
@@ -532,17 +540,16 @@ impl Wake {
         if previous > 0 {
             // The frozen flags of the last management still index these particles.
             let frozen = self.far.frozen();
-            if frozen.is_empty() {
-                self.evaluator
-                    .add_velocity(&self.particles.x, &self.particles.y, &mut self.u, &mut self.v);
-            } else {
-                self.evaluator.add_velocity_skipping(
-                    &self.particles.x,
-                    &self.particles.y,
-                    frozen,
-                    &mut self.u,
-                    &mut self.v,
-                );
+            let (u, v) = (&mut self.u, &mut self.v);
+            match (self.trial_mirrored, frozen.is_empty()) {
+                (false, true) => self.evaluator.add_self_velocity(&self.trial, u, v),
+                (false, false) => self.evaluator.add_self_velocity_skipping(&self.trial, frozen, u, v),
+                // A mirrored particle is not where the evaluator has its source: at the positions themselves.
+                (true, true) => self.evaluator.add_velocity(&self.particles.x, &self.particles.y, u, v),
+                (true, false) => {
+                    self.evaluator
+                        .add_velocity_skipping(&self.particles.x, &self.particles.y, frozen, u, v)
+                }
             }
         }
         previous
