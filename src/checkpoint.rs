@@ -29,6 +29,7 @@
 //! Files are written atomically ([`crate::io::write_atomic`]) as `DIR/checkpoints/step-NNNNNNNNNN.ckpt`; the
 //! newest two are kept.
 
+use crate::io::{FNV_OFFSET, fnv1a};
 use std::path::{Path, PathBuf};
 
 /// The file's magic bytes.
@@ -64,18 +65,6 @@ pub enum CheckpointError {
     #[error("checkpoint payload: {0}")]
     Payload(String),
 }
-
-/// FNV-1a 64 over `bytes`, continuing from `h` (start from [`FNV_OFFSET`]).
-pub fn fnv1a(mut h: u64, bytes: &[u8]) -> u64 {
-    for &b in bytes {
-        h ^= b as u64;
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    h
-}
-
-/// The FNV-1a 64 offset basis.
-pub const FNV_OFFSET: u64 = 0xcbf2_9ce4_8422_2325;
 
 /// The hash identifying a case in a checkpoint: FNV-1a 64 of its TOML serialisation.
 pub fn case_hash(case: &crate::Case) -> u64 {

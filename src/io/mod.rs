@@ -22,6 +22,20 @@ pub enum OutputError {
     Inconsistent { path: PathBuf, what: String },
 }
 
+/// FNV-1a 64 over `bytes`, continuing from `h` (start from [`FNV_OFFSET`]): the integrity hash of the files a
+/// run writes (the time series' running hash, the checkpoint's checksum and case hash). Not cryptographic: it
+/// catches damage and mix-ups, not tampering.
+pub fn fnv1a(mut h: u64, bytes: &[u8]) -> u64 {
+    for &b in bytes {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    h
+}
+
+/// The FNV-1a 64 offset basis.
+pub const FNV_OFFSET: u64 = 0xcbf2_9ce4_8422_2325;
+
 fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> OutputError + '_ {
     move |source| OutputError::Io {
         path: path.to_path_buf(),
@@ -108,7 +122,7 @@ impl CsvWriter {
             position: CsvPosition {
                 bytes: 0,
                 rows: 0,
-                hash: crate::checkpoint::FNV_OFFSET,
+                hash: FNV_OFFSET,
             },
         };
         w.line = header.join(",");
@@ -136,7 +150,7 @@ impl CsvWriter {
             )));
         }
         let prefix = &bytes[..at.bytes as usize];
-        let hash = crate::checkpoint::fnv1a(crate::checkpoint::FNV_OFFSET, prefix);
+        let hash = fnv1a(FNV_OFFSET, prefix);
         let rows = prefix.iter().filter(|&&b| b == b'\n').count() as u64;
         if hash != at.hash || rows != at.rows {
             return Err(inconsistent(format!(
@@ -176,7 +190,7 @@ impl CsvWriter {
         let b = self.line.as_bytes();
         self.position.bytes += b.len() as u64;
         self.position.rows += 1;
-        self.position.hash = crate::checkpoint::fnv1a(self.position.hash, b);
+        self.position.hash = fnv1a(self.position.hash, b);
         self.out.write_all(b).map_err(io_err(&self.path))
     }
 
