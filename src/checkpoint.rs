@@ -2,68 +2,113 @@
 //!
 //! ## Format (version [`FORMAT_VERSION`])
 //!
-//! All integers are little-endian; every f64 is stored as its IEEE-754 bit pattern (`f64::to_bits`, LE), so
-//! a restored value is the saved value exactly, NaN payloads included.
-//!
 //! | offset | size | field |
 //! | --- | --- | --- |
 //! | 0 | 8 | magic `SWFSICKP` |
-//! | 8 | 4 | format version (u32) |
+//! | 8 | 4 | format version (u32 LE) |
 //! | 12 | 4 | reserved, 0 |
-//! | 16 | 8 | FNV-1a 64 of the case's TOML ([`case_hash`]): a checkpoint only restores its own case |
-//! | 24 | 8 | step of the state (u64) |
-//! | 32 | 8 | payload length P in bytes (u64) |
-//! | 40 | P | payload: tagged sections, one per module |
-//! | 40 + P | 8 | FNV-1a 64 over bytes 0 .. 40 + P |
+//! | 16 | 8 | FNV-1a 64 of the case's TOML ([`case_hash`]) (u64 LE): a checkpoint only restores its own case |
+//! | 24 | 8 | step of the state (u64 LE) |
+//! | 32 | 8 | payload length P in bytes (u64 LE) |
+//! | 40 | P | payload: the state, one postcard encoding of a serde value |
+//! | 40 + P | 8 | FNV-1a 64 over bytes 0 .. 40 + P (u64 LE) |
 //!
-//! The payload is a sequence of sections, each a 4-byte ASCII tag followed by that module's fields in the
-//! order its `save_state` writes them (u64 counts, f64 scalars, and f64 arrays as a u64 length then the
-//! values). Each module serialises its own state where it is defined (`Beam::save_state`,
-//! `PanelMethod::save_state`, `Coupler::save_state`, `Actuator::save_state`, `Simulation::save_state`, the
-//! run's recorder); the tags make a reader that is out of step fail with the section's name.
+//! The payload is whatever plain-data state the caller hands over; a run's is [`crate::run::RunState`] (the
+//! simulation's [`crate::sim::SimulationState`] and the recorder's [`crate::run::RecorderState`]). The parts
+//! expose their state as serde structs ([`crate::state`]) and know nothing of this file. The version sits in
+//! the header and not in the payload because postcard is not self-describing: a payload of another layout
+//! cannot be decoded far enough to find a version inside it. [`FORMAT_VERSION`] is bumped whenever the
+//! header or any field of the payload's types changes.
 //!
-//! A file of another version, with a wrong length or checksum, of another case, or whose arrays do not fit
-//! the case's sizes is refused with a [`CheckpointError`]; restoring happens into a freshly built
-//! simulation that is dropped on any error, so a refused checkpoint is never half-loaded.
+//! ## Why postcard
+//!
+//! The encoding must give every f64 back bit for bit, NaN payloads and signed zeros included, and the same
+//! bytes for the same state. postcard writes an f64 as the little-endian bytes of `f64::to_bits` and reads it
+//! back with `f64::from_bits`, and it has no maps or padding whose order or content could vary. Its wire format
+//! is specified and stable for all 1.x releases, and it is maintained. bincode 2 would serve as well
+//! technically, but it is no longer maintained (its last release, 3.0.0, is an empty crate announcing so).
+//! postcard is also small: with `default-features = false` and `use-std` it pulls in only `cobs` (its optional
+//! framing, unused here) besides serde. Integers are varints, so counts take a byte or two.
+//!
+//! A file of another version, with a wrong length or checksum, of another case, or whose payload does not
+//! decode is refused with a [`CheckpointError`] naming the file; the caller restores into a freshly built
+//! simulation that it drops on any error (a payload whose arrays do not fit the case is refused there, naming
+//! the field), so a refused checkpoint is never half-loaded.
 //!
 //! Files are written atomically ([`crate::io::write_atomic`]) as `DIR/checkpoints/step-NNNNNNNNNN.ckpt`; the
-//! newest two are kept.
+//! runner keeps the newest two.
 
-use crate::io::{FNV_OFFSET, fnv1a};
+use crate::io::{FNV_OFFSET, OutputError, fnv1a};
+use serde::Serialize;
+use serde::de::DeserializeOwned;
 use std::path::{Path, PathBuf};
 
 /// The file's magic bytes.
 pub const MAGIC: [u8; 8] = *b"SWFSICKP";
 
-/// Version of the layout and of every section; bumped whenever any module's saved fields change.
-/// 2: the run recorder's section `RECD` also holds the window's tail y (for the heave rig's amplitude ratio);
+/// Version of the header and of the payload's layout; bumped whenever either changes.
+/// 2: the run recorder's section also holds the window's tail y (for the heave rig's amplitude ratio);
 /// the fluid's section holds the far-wake account, the reflection count and the previous shed particle.
 /// 3: the fluid's section also holds the count and circulation of the particles absorbed by the body.
-pub const FORMAT_VERSION: u32 = 3;
+/// 4: the payload is one postcard encoding of the run's state instead of hand-written tagged sections.
+pub const FORMAT_VERSION: u32 = 4;
 
+/// Header length (bytes).
 const HEADER: usize = 40;
 
-/// A checkpoint that could not be written, read or applied.
+/// Checksum length (bytes).
+const CHECKSUM: usize = 8;
+
+/// A checkpoint that could not be written or read.
 #[derive(Debug, thiserror::Error)]
 pub enum CheckpointError {
-    /// Reading or writing failed.
+    /// Reading failed.
     #[error("checkpoint {path}: {source}")]
     Io { path: PathBuf, source: std::io::Error },
+    /// Writing failed.
+    #[error(transparent)]
+    Write(#[from] OutputError),
     /// Not a checkpoint file at all.
     #[error("checkpoint {path}: not a swimfsi checkpoint (bad magic bytes)")]
     Magic { path: PathBuf },
     /// Written by another version of the format.
-    #[error("checkpoint {path}: format version {found}, this build reads only version {expected}")]
+    #[error(
+        "checkpoint {path}: format version {found}, this build reads only version {expected}{}",
+        if found < expected { " (written by an older swimfsi: resume with that build, or rerun)" } else { "" }
+    )]
     Version { path: PathBuf, found: u32, expected: u32 },
-    /// The file is shorter or longer than its header says, or its checksum does not match: damaged.
-    #[error("checkpoint {path}: damaged ({what})")]
-    Damaged { path: PathBuf, what: String },
+    /// The file's length or checksum does not match its content: damaged.
+    #[error("checkpoint {path}: damaged ({damage})")]
+    Damaged { path: PathBuf, damage: Damage },
     /// The checkpoint belongs to another case than DIR/case.toml.
     #[error("checkpoint {path}: written for another case (case hash {found:016x}, case.toml has {expected:016x})")]
     CaseMismatch { path: PathBuf, found: u64, expected: u64 },
-    /// The payload does not fit the case (a section out of order, an array of the wrong length...).
+    /// The payload passed the checksum but does not decode as this version's state.
+    #[error("checkpoint {path}: the state does not decode: {source}")]
+    Decode { path: PathBuf, source: postcard::Error },
+    /// The payload decoded with bytes left over.
+    #[error("checkpoint {path}: {count} bytes left over after the state")]
+    TrailingBytes { path: PathBuf, count: usize },
+    /// A field of the old hand-written format (only the fluid's `restore_state`, removed in the next commit).
     #[error("checkpoint payload: {0}")]
     Payload(String),
+    /// The state could not be encoded.
+    #[error("checkpoint {path}: the state does not encode: {source}")]
+    Encode { path: PathBuf, source: postcard::Error },
+}
+
+/// How a checkpoint file is damaged.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum Damage {
+    /// Too short to hold the header and the checksum.
+    #[error("{len} bytes, shorter than the header")]
+    Short { len: usize },
+    /// The length does not match the payload length the header announces.
+    #[error("{len} bytes, the header announces a payload of {payload}")]
+    Length { len: usize, payload: u64 },
+    /// The stored checksum does not match the content's.
+    #[error("checksum {stored:016x} does not match the content's {computed:016x}")]
+    Checksum { stored: u64, computed: u64 },
 }
 
 /// The hash identifying a case in a checkpoint: FNV-1a 64 of its TOML serialisation.
@@ -71,267 +116,297 @@ pub fn case_hash(case: &crate::Case) -> u64 {
     fnv1a(FNV_OFFSET, case.to_toml_string().as_bytes())
 }
 
-/// Serialises a payload. Reuses its buffer between checkpoints.
-#[derive(Debug, Default)]
-pub struct StateWriter {
-    buf: Vec<u8>,
-    file: Vec<u8>,
+/// Encodes the file of `state` at `step` of the case hashed `case_hash` into `out` (cleared first; its
+/// allocation is reused).
+pub fn encode<T: Serialize>(
+    path: &Path,
+    state: &T,
+    case_hash: u64,
+    step: u64,
+    out: &mut Vec<u8>,
+) -> Result<(), CheckpointError> {
+    out.clear();
+    out.extend_from_slice(&MAGIC);
+    out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+    out.extend_from_slice(&0u32.to_le_bytes());
+    out.extend_from_slice(&case_hash.to_le_bytes());
+    out.extend_from_slice(&step.to_le_bytes());
+    out.extend_from_slice(&0u64.to_le_bytes());
+    *out = postcard::to_extend(state, std::mem::take(out)).map_err(|source| CheckpointError::Encode {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let payload = (out.len() - HEADER) as u64;
+    out[32..HEADER].copy_from_slice(&payload.to_le_bytes());
+    let sum = fnv1a(FNV_OFFSET, out);
+    out.extend_from_slice(&sum.to_le_bytes());
+    Ok(())
 }
 
-impl StateWriter {
-    /// Starts a new payload, keeping the allocation.
-    pub fn clear(&mut self) {
-        self.buf.clear();
-    }
-
-    /// Starts a section.
-    pub fn section(&mut self, tag: &[u8; 4]) {
-        self.buf.extend_from_slice(tag);
-    }
-
-    /// A count or flag.
-    pub fn u64(&mut self, v: u64) {
-        self.buf.extend_from_slice(&v.to_le_bytes());
-    }
-
-    /// A count.
-    pub fn usize(&mut self, v: usize) {
-        self.u64(v as u64);
-    }
-
-    /// A flag.
-    pub fn bool(&mut self, v: bool) {
-        self.u64(v as u64);
-    }
-
-    /// A number, bit for bit.
-    pub fn f64(&mut self, v: f64) {
-        self.u64(v.to_bits());
-    }
-
-    /// An array: its length, then its values.
-    pub fn f64s(&mut self, v: &[f64]) {
-        self.usize(v.len());
-        for x in v {
-            self.f64(*x);
-        }
-    }
-
-    /// The payload so far.
-    pub fn bytes(&self) -> &[u8] {
-        &self.buf
-    }
-
-    /// The whole file: header, payload, checksum (in a second buffer, also reused).
-    pub fn file_bytes(&mut self, case_hash: u64, step: u64) -> &[u8] {
-        let out = &mut self.file;
-        out.clear();
-        out.extend_from_slice(&MAGIC);
-        out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
-        out.extend_from_slice(&0u32.to_le_bytes());
-        out.extend_from_slice(&case_hash.to_le_bytes());
-        out.extend_from_slice(&step.to_le_bytes());
-        out.extend_from_slice(&(self.buf.len() as u64).to_le_bytes());
-        out.extend_from_slice(&self.buf);
-        let sum = fnv1a(FNV_OFFSET, out);
-        out.extend_from_slice(&sum.to_le_bytes());
-        out
-    }
+/// Writes the file of `state` to `path` atomically, encoding it in `buf` (reused between checkpoints).
+pub fn write<T: Serialize>(
+    path: &Path,
+    state: &T,
+    case_hash: u64,
+    step: u64,
+    buf: &mut Vec<u8>,
+) -> Result<(), CheckpointError> {
+    encode(path, state, case_hash, step, buf)?;
+    crate::io::write_atomic(path, buf)?;
+    Ok(())
 }
 
-/// Reads a payload back; every read checks the remaining length.
-#[derive(Debug)]
-pub struct StateReader<'a> {
-    data: &'a [u8],
-    pos: usize,
-}
-
-fn payload_err(what: impl Into<String>) -> CheckpointError {
-    CheckpointError::Payload(what.into())
-}
-
-impl<'a> StateReader<'a> {
-    /// A reader over a payload.
-    pub fn new(data: &'a [u8]) -> Self {
-        StateReader { data, pos: 0 }
-    }
-
-    fn take(&mut self, n: usize) -> Result<&'a [u8], CheckpointError> {
-        if self.data.len() - self.pos < n {
-            return Err(payload_err(format!("ends early at byte {}", self.pos)));
-        }
-        let s = &self.data[self.pos..self.pos + n];
-        self.pos += n;
-        Ok(s)
-    }
-
-    /// Expects the section `tag` next.
-    pub fn section(&mut self, tag: &[u8; 4]) -> Result<(), CheckpointError> {
-        let got = self.take(4)?;
-        if got != tag {
-            return Err(payload_err(format!(
-                "expected section {:?}, found {:?}",
-                String::from_utf8_lossy(tag),
-                String::from_utf8_lossy(got)
-            )));
-        }
-        Ok(())
-    }
-
-    /// A u64.
-    pub fn u64(&mut self) -> Result<u64, CheckpointError> {
-        let b = self.take(8)?;
-        Ok(u64::from_le_bytes(b.try_into().expect("8 bytes")))
-    }
-
-    /// A count, at most `max` (named `what` in errors).
-    pub fn usize_at_most(&mut self, what: &str, max: usize) -> Result<usize, CheckpointError> {
-        let v = self.u64()?;
-        if v > max as u64 {
-            return Err(payload_err(format!("{what} = {v} exceeds {max}")));
-        }
-        Ok(v as usize)
-    }
-
-    /// A count.
-    pub fn usize(&mut self, what: &str) -> Result<usize, CheckpointError> {
-        self.usize_at_most(what, usize::MAX)
-    }
-
-    /// A flag (0 or 1).
-    pub fn bool(&mut self, what: &str) -> Result<bool, CheckpointError> {
-        match self.u64()? {
-            0 => Ok(false),
-            1 => Ok(true),
-            v => Err(payload_err(format!("{what} = {v} is not a flag"))),
-        }
-    }
-
-    /// A number.
-    pub fn f64(&mut self) -> Result<f64, CheckpointError> {
-        Ok(f64::from_bits(self.u64()?))
-    }
-
-    /// An array whose length must be `out.len()`, into `out`.
-    pub fn f64s_into(&mut self, what: &str, out: &mut [f64]) -> Result<(), CheckpointError> {
-        let n = self.usize(what)?;
-        if n != out.len() {
-            return Err(payload_err(format!(
-                "{what} has {n} values, this case needs {}",
-                out.len()
-            )));
-        }
-        for x in out.iter_mut() {
-            *x = self.f64()?;
-        }
-        Ok(())
-    }
-
-    /// An array of at most `max` values, replacing the contents of `out` (allocates only beyond its
-    /// capacity).
-    pub fn f64s_vec(&mut self, what: &str, max: usize, out: &mut Vec<f64>) -> Result<(), CheckpointError> {
-        let n = self.usize_at_most(what, max)?;
-        if (self.data.len() - self.pos) / 8 < n {
-            return Err(payload_err(format!(
-                "{what}: {n} values do not fit the rest of the file"
-            )));
-        }
-        out.clear();
-        for _ in 0..n {
-            out.push(self.f64()?);
-        }
-        Ok(())
-    }
-
-    /// Fails unless the whole payload was read.
-    pub fn finish(&self) -> Result<(), CheckpointError> {
-        if self.pos != self.data.len() {
-            return Err(payload_err(format!(
-                "{} bytes left over after the last section",
-                self.data.len() - self.pos
-            )));
-        }
-        Ok(())
-    }
-}
-
-/// A checked checkpoint file in memory.
-#[derive(Debug)]
-pub struct CheckpointFile {
+/// A checked, decoded checkpoint.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Checkpoint<T> {
     /// Where it was read from.
     pub path: PathBuf,
-    /// The step of the state.
+    /// The step of the state, from the header.
     pub step: u64,
-    /// The case hash of the header.
-    pub case_hash: u64,
-    bytes: Vec<u8>,
+    /// The state.
+    pub state: T,
 }
 
-impl CheckpointFile {
-    /// Reads and checks `path` (magic, version, length, checksum, case hash); the payload is not interpreted
-    /// yet.
-    pub fn read(path: &Path, expected_case: u64) -> Result<Self, CheckpointError> {
-        let bytes = std::fs::read(path).map_err(|source| CheckpointError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
-        Self::from_bytes(path, bytes, expected_case)
+/// Reads `path`, checks it (magic, version, length, checksum, case hash) and decodes its state.
+pub fn read<T: DeserializeOwned>(path: &Path, expected_case: u64) -> Result<Checkpoint<T>, CheckpointError> {
+    let bytes = std::fs::read(path).map_err(|source| CheckpointError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    decode(path, &bytes, expected_case)
+}
+
+/// Checks and decodes the bytes of a file read from `path`.
+pub fn decode<T: DeserializeOwned>(
+    path: &Path,
+    bytes: &[u8],
+    expected_case: u64,
+) -> Result<Checkpoint<T>, CheckpointError> {
+    let p = || path.to_path_buf();
+    let damaged = |damage| CheckpointError::Damaged { path: p(), damage };
+    if bytes.len() < 12 || bytes[..8] != MAGIC {
+        return Err(CheckpointError::Magic { path: p() });
+    }
+    let version = u32::from_le_bytes(bytes[8..12].try_into().expect("4 bytes"));
+    if version != FORMAT_VERSION {
+        return Err(CheckpointError::Version {
+            path: p(),
+            found: version,
+            expected: FORMAT_VERSION,
+        });
+    }
+    let len = bytes.len();
+    if len < HEADER + CHECKSUM {
+        return Err(damaged(Damage::Short { len }));
+    }
+    let word = |at: usize| u64::from_le_bytes(bytes[at..at + 8].try_into().expect("8 bytes"));
+    let payload = word(32);
+    let expected_len = (HEADER as u64)
+        .checked_add(payload)
+        .and_then(|l| l.checked_add(CHECKSUM as u64));
+    if expected_len != Some(len as u64) {
+        return Err(damaged(Damage::Length { len, payload }));
+    }
+    let end = len - CHECKSUM;
+    let computed = fnv1a(FNV_OFFSET, &bytes[..end]);
+    let stored = word(end);
+    if computed != stored {
+        return Err(damaged(Damage::Checksum { stored, computed }));
+    }
+    let case_hash = word(16);
+    if case_hash != expected_case {
+        return Err(CheckpointError::CaseMismatch {
+            path: p(),
+            found: case_hash,
+            expected: expected_case,
+        });
+    }
+    let (state, rest) = postcard::take_from_bytes(&bytes[HEADER..end])
+        .map_err(|source| CheckpointError::Decode { path: p(), source })?;
+    if !rest.is_empty() {
+        return Err(CheckpointError::TrailingBytes {
+            path: p(),
+            count: rest.len(),
+        });
+    }
+    Ok(Checkpoint {
+        path: p(),
+        step: word(24),
+        state,
+    })
+}
+
+/// The hand-written field-by-field writer and reader of format version 3, kept only until the fluid's
+/// `save_state`/`restore_state` go (the next commit); nothing writes files with them.
+#[doc(hidden)]
+pub mod legacy {
+    use super::CheckpointError;
+
+    /// Serialises a payload. Reuses its buffer between checkpoints.
+    #[derive(Debug, Default)]
+    pub struct StateWriter {
+        buf: Vec<u8>,
     }
 
-    /// Checks the bytes of a file.
-    pub fn from_bytes(path: &Path, bytes: Vec<u8>, expected_case: u64) -> Result<Self, CheckpointError> {
-        let p = || path.to_path_buf();
-        let damaged = |what: String| CheckpointError::Damaged { path: p(), what };
-        if bytes.len() < 12 || bytes[..8] != MAGIC {
-            return Err(CheckpointError::Magic { path: p() });
+    impl StateWriter {
+        /// Starts a new payload, keeping the allocation.
+        pub fn clear(&mut self) {
+            self.buf.clear();
         }
-        let version = u32::from_le_bytes(bytes[8..12].try_into().expect("4 bytes"));
-        if version != FORMAT_VERSION {
-            return Err(CheckpointError::Version {
-                path: p(),
-                found: version,
-                expected: FORMAT_VERSION,
-            });
+
+        /// Starts a section.
+        pub fn section(&mut self, tag: &[u8; 4]) {
+            self.buf.extend_from_slice(tag);
         }
-        if bytes.len() < HEADER + 8 {
-            return Err(damaged(format!("{} bytes, shorter than the header", bytes.len())));
+
+        /// A count or flag.
+        pub fn u64(&mut self, v: u64) {
+            self.buf.extend_from_slice(&v.to_le_bytes());
         }
-        let word = |at: usize| u64::from_le_bytes(bytes[at..at + 8].try_into().expect("8 bytes"));
-        let payload = word(32);
-        let expected_len = (HEADER as u64).checked_add(payload).and_then(|l| l.checked_add(8));
-        if expected_len != Some(bytes.len() as u64) {
-            return Err(damaged(format!(
-                "{} bytes, the header announces a payload of {payload}",
-                bytes.len()
-            )));
+
+        /// A count.
+        pub fn usize(&mut self, v: usize) {
+            self.u64(v as u64);
         }
-        let end = bytes.len() - 8;
-        let sum = fnv1a(FNV_OFFSET, &bytes[..end]);
-        if sum != word(end) {
-            return Err(damaged(format!(
-                "checksum {:016x} does not match the content's {sum:016x}",
-                word(end)
-            )));
+
+        /// A flag.
+        pub fn bool(&mut self, v: bool) {
+            self.u64(v as u64);
         }
-        let case_hash = word(16);
-        if case_hash != expected_case {
-            return Err(CheckpointError::CaseMismatch {
-                path: p(),
-                found: case_hash,
-                expected: expected_case,
-            });
+
+        /// A number, bit for bit.
+        pub fn f64(&mut self, v: f64) {
+            self.u64(v.to_bits());
         }
-        Ok(CheckpointFile {
-            path: path.to_path_buf(),
-            step: word(24),
-            case_hash,
-            bytes,
-        })
+
+        /// An array: its length, then its values.
+        pub fn f64s(&mut self, v: &[f64]) {
+            self.usize(v.len());
+            for x in v {
+                self.f64(*x);
+            }
+        }
+
+        /// The payload so far.
+        pub fn bytes(&self) -> &[u8] {
+            &self.buf
+        }
     }
 
-    /// A reader over the payload.
-    pub fn reader(&self) -> StateReader<'_> {
-        StateReader::new(&self.bytes[HEADER..self.bytes.len() - 8])
+    /// Reads a payload back; every read checks the remaining length.
+    #[derive(Debug)]
+    pub struct StateReader<'a> {
+        data: &'a [u8],
+        pos: usize,
+    }
+
+    fn payload_err(what: impl Into<String>) -> CheckpointError {
+        CheckpointError::Payload(what.into())
+    }
+
+    impl<'a> StateReader<'a> {
+        /// A reader over a payload.
+        pub fn new(data: &'a [u8]) -> Self {
+            StateReader { data, pos: 0 }
+        }
+
+        fn take(&mut self, n: usize) -> Result<&'a [u8], CheckpointError> {
+            if self.data.len() - self.pos < n {
+                return Err(payload_err(format!("ends early at byte {}", self.pos)));
+            }
+            let s = &self.data[self.pos..self.pos + n];
+            self.pos += n;
+            Ok(s)
+        }
+
+        /// Expects the section `tag` next.
+        pub fn section(&mut self, tag: &[u8; 4]) -> Result<(), CheckpointError> {
+            let got = self.take(4)?;
+            if got != tag {
+                return Err(payload_err(format!(
+                    "expected section {:?}, found {:?}",
+                    String::from_utf8_lossy(tag),
+                    String::from_utf8_lossy(got)
+                )));
+            }
+            Ok(())
+        }
+
+        /// A u64.
+        pub fn u64(&mut self) -> Result<u64, CheckpointError> {
+            let b = self.take(8)?;
+            Ok(u64::from_le_bytes(b.try_into().expect("8 bytes")))
+        }
+
+        /// A count, at most `max` (named `what` in errors).
+        pub fn usize_at_most(&mut self, what: &str, max: usize) -> Result<usize, CheckpointError> {
+            let v = self.u64()?;
+            if v > max as u64 {
+                return Err(payload_err(format!("{what} = {v} exceeds {max}")));
+            }
+            Ok(v as usize)
+        }
+
+        /// A count.
+        pub fn usize(&mut self, what: &str) -> Result<usize, CheckpointError> {
+            self.usize_at_most(what, usize::MAX)
+        }
+
+        /// A flag (0 or 1).
+        pub fn bool(&mut self, what: &str) -> Result<bool, CheckpointError> {
+            match self.u64()? {
+                0 => Ok(false),
+                1 => Ok(true),
+                v => Err(payload_err(format!("{what} = {v} is not a flag"))),
+            }
+        }
+
+        /// A number.
+        pub fn f64(&mut self) -> Result<f64, CheckpointError> {
+            Ok(f64::from_bits(self.u64()?))
+        }
+
+        /// An array whose length must be `out.len()`, into `out`.
+        pub fn f64s_into(&mut self, what: &str, out: &mut [f64]) -> Result<(), CheckpointError> {
+            let n = self.usize(what)?;
+            if n != out.len() {
+                return Err(payload_err(format!(
+                    "{what} has {n} values, this case needs {}",
+                    out.len()
+                )));
+            }
+            for x in out.iter_mut() {
+                *x = self.f64()?;
+            }
+            Ok(())
+        }
+
+        /// An array of at most `max` values, replacing the contents of `out` (allocates only beyond its
+        /// capacity).
+        pub fn f64s_vec(&mut self, what: &str, max: usize, out: &mut Vec<f64>) -> Result<(), CheckpointError> {
+            let n = self.usize_at_most(what, max)?;
+            if (self.data.len() - self.pos) / 8 < n {
+                return Err(payload_err(format!(
+                    "{what}: {n} values do not fit the rest of the file"
+                )));
+            }
+            out.clear();
+            for _ in 0..n {
+                out.push(self.f64()?);
+            }
+            Ok(())
+        }
+
+        /// Fails unless the whole payload was read.
+        pub fn finish(&self) -> Result<(), CheckpointError> {
+            if self.pos != self.data.len() {
+                return Err(payload_err(format!(
+                    "{} bytes left over after the last section",
+                    self.data.len() - self.pos
+                )));
+            }
+            Ok(())
+        }
     }
 }
 
@@ -365,42 +440,83 @@ pub fn list(dir: &Path) -> Vec<(usize, PathBuf)> {
 mod tests {
     use super::*;
 
+    #[derive(Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+    struct Sample {
+        count: usize,
+        values: Vec<f64>,
+        pair: [f64; 2],
+    }
+
+    fn sample() -> Sample {
+        // A NaN with a payload and the sign bit, a signed zero, a subnormal and the extremes.
+        let odd_nan = f64::from_bits(0xfff8_0000_dead_beef);
+        Sample {
+            count: 300,
+            values: vec![odd_nan, -0.0, f64::MIN_POSITIVE / 3.0, f64::MAX, f64::NEG_INFINITY, 0.1],
+            pair: [f64::from_bits(0x7ff0_0000_0000_0001), 1.0],
+        }
+    }
+
+    fn bits(s: &Sample) -> Vec<u64> {
+        s.values.iter().chain(&s.pair).map(|v| v.to_bits()).collect()
+    }
+
     #[test]
-    fn round_trip_and_every_damage_is_refused() {
-        let mut w = StateWriter::default();
-        w.section(b"TEST");
-        w.f64(-0.0);
-        w.f64(f64::NAN);
-        w.f64s(&[1.0, 2.5]);
-        let bytes = w.file_bytes(7, 3).to_vec();
+    fn every_f64_round_trips_bit_for_bit_and_every_damage_is_refused() {
         let p = Path::new("x.ckpt");
-        let f = CheckpointFile::from_bytes(p, bytes.clone(), 7).unwrap();
+        let mut bytes = Vec::new();
+        encode(p, &sample(), 7, 3, &mut bytes).unwrap();
+        let f: Checkpoint<Sample> = decode(p, &bytes, 7).unwrap();
         assert_eq!(f.step, 3);
-        let mut r = f.reader();
-        r.section(b"TEST").unwrap();
-        assert_eq!(r.f64().unwrap().to_bits(), (-0.0f64).to_bits());
-        assert!(r.f64().unwrap().is_nan());
-        let mut v = vec![0.0; 2];
-        r.f64s_into("v", &mut v).unwrap();
-        assert_eq!(v, [1.0, 2.5]);
-        r.finish().unwrap();
+        assert_eq!(f.state.count, 300);
+        assert_eq!(bits(&f.state), bits(&sample()));
+        // Same state, same bytes.
+        let mut again = vec![1, 2, 3];
+        encode(p, &sample(), 7, 3, &mut again).unwrap();
+        assert_eq!(again, bytes);
         // Every single-byte change is caught by some check.
         for i in 0..bytes.len() {
             let mut b = bytes.clone();
             b[i] ^= 0x10;
-            assert!(CheckpointFile::from_bytes(p, b, 7).is_err(), "byte {i}");
+            assert!(decode::<Sample>(p, &b, 7).is_err(), "byte {i}");
         }
-        assert!(CheckpointFile::from_bytes(p, bytes[..bytes.len() - 1].to_vec(), 7).is_err());
         assert!(matches!(
-            CheckpointFile::from_bytes(p, bytes.clone(), 8),
+            decode::<Sample>(p, &bytes[..bytes.len() - 1], 7),
+            Err(CheckpointError::Damaged {
+                damage: Damage::Length { .. },
+                ..
+            })
+        ));
+        assert!(matches!(
+            decode::<Sample>(p, &bytes, 8),
             Err(CheckpointError::CaseMismatch { .. })
         ));
-        let mut b = bytes;
-        let other = FORMAT_VERSION + 1;
-        b[8] = other as u8;
+        let mut b = bytes.clone();
+        b[8] = 3;
+        let e = decode::<Sample>(p, &b, 7).unwrap_err();
+        assert!(matches!(e, CheckpointError::Version { found: 3, .. }), "{e}");
+        assert_eq!(
+            e.to_string(),
+            format!(
+                "checkpoint x.ckpt: format version 3, this build reads only version {FORMAT_VERSION} (written by an \
+                 older swimfsi: resume with that build, or rerun)"
+            )
+        );
+    }
+
+    #[test]
+    fn a_payload_of_another_layout_is_refused_not_misread() {
+        let p = Path::new("x.ckpt");
+        let mut bytes = Vec::new();
+        encode(p, &(1u8, 2u8), 7, 3, &mut bytes).unwrap();
         assert!(matches!(
-            CheckpointFile::from_bytes(p, b, 7),
-            Err(CheckpointError::Version { found, .. }) if found == other
+            decode::<Sample>(p, &bytes, 7),
+            Err(CheckpointError::Decode { .. })
+        ));
+        encode(p, &sample(), 7, 3, &mut bytes).unwrap();
+        assert!(matches!(
+            decode::<(usize, Vec<f64>)>(p, &bytes, 7),
+            Err(CheckpointError::TrailingBytes { .. })
         ));
     }
 }

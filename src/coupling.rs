@@ -16,6 +16,7 @@
 use crate::analysis::BodyFrame;
 use crate::beam::{AddedMass, Beam, BeamError, StepLoads, Support};
 use crate::fluid::{AddedMass as AddedMassSolver, BodyKinematics, FluidError, PanelMethod, added_mass};
+use crate::state::{StateMismatch, copy_exact};
 use nalgebra::DMatrix;
 
 /// A coupled step that failed.
@@ -92,6 +93,17 @@ pub struct Coupler {
     y: Vec<f64>,
     /// Coupled steps taken, for the fluid's time-derivative weight.
     steps_taken: usize,
+}
+
+/// What the coupler carries from one step to the next ([`crate::state`]): the rest is scratch.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct CouplerState {
+    /// Coupled steps taken, for the fluid's time-derivative weight.
+    pub steps_taken: usize,
+    /// Fluid loads of the last fluid solve (N per unit span, nodes 0..=N): the first guess of the next step.
+    pub fluid_fx: Vec<f64>,
+    /// See `fluid_fx`.
+    pub fluid_fy: Vec<f64>,
 }
 
 /// What one coupled step did.
@@ -254,23 +266,21 @@ impl Coupler {
         Ok(())
     }
 
-    /// Writes the state carried from step to step (the last fluid loads, the step count) into a checkpoint.
-    pub fn save_state(&self, w: &mut crate::checkpoint::StateWriter) {
-        w.section(b"CPLR");
-        w.usize(self.steps_taken);
-        w.f64s(&self.fluid_fx);
-        w.f64s(&self.fluid_fy);
+    /// The state carried from step to step, as plain data.
+    pub fn state(&self) -> CouplerState {
+        CouplerState {
+            steps_taken: self.steps_taken,
+            fluid_fx: self.fluid_fx.clone(),
+            fluid_fy: self.fluid_fy.clone(),
+        }
     }
 
-    /// Restores what [`Coupler::save_state`] wrote.
-    pub fn restore_state(
-        &mut self,
-        r: &mut crate::checkpoint::StateReader,
-    ) -> Result<(), crate::checkpoint::CheckpointError> {
-        r.section(b"CPLR")?;
-        self.steps_taken = r.usize("coupler steps")?;
-        r.f64s_into("coupler fluid_fx", &mut self.fluid_fx)?;
-        r.f64s_into("coupler fluid_fy", &mut self.fluid_fy)
+    /// Puts back what [`Coupler::state`] gave, bit for bit; refuses load arrays of another node count.
+    pub fn set_state(&mut self, state: CouplerState) -> Result<(), StateMismatch> {
+        copy_exact("coupler.fluid_fx", &mut self.fluid_fx, &state.fluid_fx)?;
+        copy_exact("coupler.fluid_fy", &mut self.fluid_fy, &state.fluid_fy)?;
+        self.steps_taken = state.steps_taken;
+        Ok(())
     }
 
     /// Adds the friction drag for the current trial velocities to the fluid forces in `fx`, `fy`.

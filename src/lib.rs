@@ -34,6 +34,7 @@
 //! - [`coupling`]: the quasi-monolithic fluid–structure step, friction drag, fluid-loaded modes.
 //! - [`actuation`]: the `Actuator` trait; delayed spline-curvature feedback, travelling wave, heave rig.
 //! - [`sim`]: the `Simulation` that owns the state and advances it one step at a time.
+//! - [`state`]: each part's state as plain data; [`checkpoint`]: the file that saves it to resume a run.
 //! - [`run`]: a whole run with its outputs; [`analysis`]: body frame, FFT, window statistics.
 //! - [`sweep`]: parallel, resumable, shardable parameter studies.
 //! - [`delay`]: linear delay systems, semi-discretization and D-subdivision stability charts.
@@ -55,6 +56,7 @@ pub mod plot;
 pub mod reproduce;
 pub mod run;
 pub mod sim;
+pub mod state;
 pub mod sweep;
 pub mod viz;
 pub mod wake;

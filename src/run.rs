@@ -19,12 +19,13 @@
 
 use crate::Case;
 use crate::analysis::{HeaveResponse, WindowSummary, heave_response, summarise_window};
-use crate::checkpoint::{self, CheckpointError, StateReader, StateWriter};
+use crate::checkpoint::{self, CheckpointError};
 use crate::io::CsvPosition;
 use crate::io::snapshot::SnapshotRecorder;
 use crate::io::{self, CsvWriter, OutputError};
-use crate::sim::{Observation, SimError, Simulation};
-use serde::Serialize;
+use crate::sim::{Observation, SimError, Simulation, SimulationState, StateError};
+use crate::state::copy_at_most;
+use serde::{Deserialize, Serialize};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -237,43 +238,76 @@ pub fn resume_run(options: &RunOptions, control: &RunControl) -> Result<RunSumma
                 }
                 return drive(&case, options, control, sim, recorder, SnapshotRecorder::none(), tally);
             }
-            Err(e) => refused.push(e),
+            Err(e) => refused.push(e.to_string()),
         }
     }
     Err(refuse(format!("no usable checkpoint:\n  {}", refused.join("\n  "))))
 }
 
+/// Why a checkpoint was not resumed from.
+#[derive(Debug, thiserror::Error)]
+enum Refusal {
+    /// The file was refused.
+    #[error(transparent)]
+    File(#[from] CheckpointError),
+    /// The simulation of the case could not be built.
+    #[error("{path}: {source}")]
+    Setup { path: PathBuf, source: SimError },
+    /// The saved state does not fit the case.
+    #[error("checkpoint {path}: the state does not fit the case: {source}")]
+    State { path: PathBuf, source: StateError },
+    /// The header and the state disagree on the step.
+    #[error("checkpoint {path}: the header says step {header}, the state is at step {state}")]
+    Step { path: PathBuf, header: u64, state: usize },
+    /// The partial time series is not the one the checkpoint recorded.
+    #[error(transparent)]
+    Series(#[from] OutputError),
+}
+
 /// Rebuilds the run of `case` from the checkpoint at `path`: a fresh simulation restored from it, the
 /// recorder continuing the partial time series. Nothing on disk changes unless everything checked out.
-fn restore(case: &Case, dir: &Path, path: &Path, hash: u64) -> Result<(Simulation, Recorder, Tally), String> {
-    let file = checkpoint::CheckpointFile::read(path, hash).map_err(|e| e.to_string())?;
-    let mut sim = Simulation::new(case).map_err(|e| format!("{}: {e}", path.display()))?;
-    let mut r = file.reader();
-    let loaded = (|| {
-        sim.restore_state(&mut r)?;
-        let state = RecorderState::restore(&mut r, case.analysis.window_steps)?;
-        let tally = Tally::restore(&mut r)?;
-        r.finish()?;
-        Ok::<_, CheckpointError>((state, tally))
-    })();
-    let (state, tally) = loaded.map_err(|e| format!("{}: {e}", path.display()))?;
+fn restore(case: &Case, dir: &Path, path: &Path, hash: u64) -> Result<(Simulation, Recorder, Tally), Refusal> {
+    let file = checkpoint::read::<RunState>(path, hash)?;
+    let path = || path.to_path_buf();
+    let mut sim = Simulation::new(case).map_err(|source| Refusal::Setup { path: path(), source })?;
+    let RunState { simulation, recorder } = file.state;
+    let unfit = |source: StateError| Refusal::State { path: path(), source };
+    sim.set_state(simulation).map_err(unfit)?;
     if sim.steps() as u64 != file.step {
-        return Err(format!(
-            "{}: the header says step {}, the state is at step {}",
-            path.display(),
-            file.step,
-            sim.steps()
-        ));
+        return Err(Refusal::Step {
+            path: path(),
+            header: file.step,
+            state: sim.steps(),
+        });
     }
-    let csv = CsvWriter::resume(&dir.join("timeseries.csv"), state.csv).map_err(|e| e.to_string())?;
-    let recorder = Recorder {
+    let window = case.analysis.window_steps;
+    let windowed = || Vec::with_capacity(window);
+    let (mut v_par, mut tail, mut tail_y) = (windowed(), windowed(), windowed());
+    (|| {
+        copy_at_most("recorder.window_v_par", &mut v_par, &recorder.window_v_par, window)?;
+        copy_at_most("recorder.window_tail", &mut tail, &recorder.window_tail, window)?;
+        copy_at_most("recorder.window_tail_y", &mut tail_y, &recorder.window_tail_y, window)
+    })()
+    .map_err(|e| unfit(e.into()))?;
+    let at = CsvPosition {
+        bytes: recorder.timeseries_bytes,
+        rows: recorder.timeseries_rows,
+        hash: recorder.timeseries_hash,
+    };
+    let csv = CsvWriter::resume(&dir.join("timeseries.csv"), at)?;
+    let recorder_now = Recorder {
         csv,
-        v_par: state.v_par,
-        tail: state.tail,
-        tail_y: state.tail_y,
+        v_par,
+        tail,
+        tail_y,
         last: None,
     };
-    Ok((sim, recorder, tally))
+    let tally = Tally {
+        iterations_sum: recorder.iterations_sum,
+        iterations_max: recorder.iterations_max,
+        wall_time_s: recorder.wall_time_s,
+    };
+    Ok((sim, recorder_now, tally))
 }
 
 /// The step loop shared by a fresh and a resumed run, from the simulation's current step to the end.
@@ -383,63 +417,53 @@ struct Tally {
     wall_time_s: f64,
 }
 
-impl Tally {
-    fn save(&self, w: &mut StateWriter) {
-        w.section(b"TALY");
-        w.usize(self.iterations_sum);
-        w.usize(self.iterations_max);
-        w.f64(self.wall_time_s);
-    }
-
-    fn restore(r: &mut StateReader) -> Result<Self, CheckpointError> {
-        r.section(b"TALY")?;
-        Ok(Tally {
-            iterations_sum: r.usize("iterations sum")?,
-            iterations_max: r.usize("iterations max")?,
-            wall_time_s: r.f64()?,
-        })
-    }
+/// What a checkpoint of a run holds ([`crate::checkpoint`]): the simulation's state and the recorder's.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunState {
+    /// The simulation between two steps.
+    pub simulation: SimulationState,
+    /// Where the outputs stood.
+    pub recorder: RecorderState,
 }
 
-/// The recorder's saved state: where the time series stood and the window samples.
-struct RecorderState {
-    csv: CsvPosition,
-    v_par: Vec<f64>,
-    tail: Vec<f64>,
-    tail_y: Vec<f64>,
+/// The run recorder's state, as plain data ([`crate::state`]): where `timeseries.csv` stood (so a resumed run
+/// can check and continue it), the analysis-window samples so far and the run's counters.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RecorderState {
+    /// Bytes of `timeseries.csv` written, the header included.
+    pub timeseries_bytes: u64,
+    /// Its lines written, the header included.
+    pub timeseries_rows: u64,
+    /// FNV-1a 64 of those bytes ([`crate::io::fnv1a`]).
+    pub timeseries_hash: u64,
+    /// Swimming velocity V_par of the window's steps so far (m/s).
+    pub window_v_par: Vec<f64>,
+    /// Lateral tail displacement of the window's steps so far (m).
+    pub window_tail: Vec<f64>,
+    /// Absolute tail y of the window's steps so far (m), for the heave rig.
+    pub window_tail_y: Vec<f64>,
+    /// Sum of the coupling iterations over the steps taken.
+    pub iterations_sum: usize,
+    /// Their maximum.
+    pub iterations_max: usize,
+    /// Wall time of the run so far, all segments (s).
+    pub wall_time_s: f64,
 }
 
 impl RecorderState {
-    fn save(rec: &Recorder, w: &mut StateWriter) {
-        let p = rec.csv.position();
-        w.section(b"RECD");
-        w.u64(p.bytes);
-        w.u64(p.rows);
-        w.u64(p.hash);
-        w.f64s(&rec.v_par);
-        w.f64s(&rec.tail);
-        w.f64s(&rec.tail_y);
-    }
-
-    fn restore(r: &mut StateReader, window: usize) -> Result<Self, CheckpointError> {
-        r.section(b"RECD")?;
-        let csv = CsvPosition {
-            bytes: r.u64()?,
-            rows: r.u64()?,
-            hash: r.u64()?,
-        };
-        let mut v_par = Vec::with_capacity(window);
-        let mut tail = Vec::with_capacity(window);
-        let mut tail_y = Vec::with_capacity(window);
-        r.f64s_vec("window v_par", window, &mut v_par)?;
-        r.f64s_vec("window tail", window, &mut tail)?;
-        r.f64s_vec("window tail y", window, &mut tail_y)?;
-        Ok(RecorderState {
-            csv,
-            v_par,
-            tail,
-            tail_y,
-        })
+    fn of(rec: &Recorder, tally: &Tally) -> Self {
+        let at = rec.csv.position();
+        RecorderState {
+            timeseries_bytes: at.bytes,
+            timeseries_rows: at.rows,
+            timeseries_hash: at.hash,
+            window_v_par: rec.v_par.clone(),
+            window_tail: rec.tail.clone(),
+            window_tail_y: rec.tail_y.clone(),
+            iterations_sum: tally.iterations_sum,
+            iterations_max: tally.iterations_max,
+            wall_time_s: tally.wall_time_s,
+        }
     }
 }
 
@@ -450,7 +474,8 @@ struct Checkpointer {
     interval: f64,
     last: Instant,
     case_hash: u64,
-    writer: StateWriter,
+    /// The encoded file, its allocation reused between checkpoints.
+    buf: Vec<u8>,
 }
 
 impl Checkpointer {
@@ -461,7 +486,7 @@ impl Checkpointer {
             interval: case.output.checkpoint_interval,
             last: Instant::now(),
             case_hash: checkpoint::case_hash(case),
-            writer: StateWriter::default(),
+            buf: Vec::new(),
         }
     }
 
@@ -474,13 +499,12 @@ impl Checkpointer {
     /// durable end of the series.
     fn write(&mut self, sim: &Simulation, rec: &mut Recorder, tally: &Tally) -> Result<PathBuf, RunError> {
         rec.csv.sync()?;
-        self.writer.clear();
-        sim.save_state(&mut self.writer);
-        RecorderState::save(rec, &mut self.writer);
-        tally.save(&mut self.writer);
+        let state = RunState {
+            simulation: sim.state(),
+            recorder: RecorderState::of(rec, tally),
+        };
         let path = self.dir.join(checkpoint::file_name(sim.steps()));
-        let bytes = self.writer.file_bytes(self.case_hash, sim.steps() as u64);
-        io::write_atomic(&path, bytes)?;
+        checkpoint::write(&path, &state, self.case_hash, sim.steps() as u64, &mut self.buf)?;
         for (_, old) in checkpoint::list(&self.dir).into_iter().skip(CHECKPOINTS_KEPT) {
             let _ = std::fs::remove_file(old);
         }

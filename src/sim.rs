@@ -2,11 +2,11 @@
 //! step at a time. Recording and output live elsewhere ([`crate::run`]).
 
 use crate::Case;
-use crate::actuation::{self, Actuator, Shape, SplineCurvature};
+use crate::actuation::{Actuator, ActuatorState, CaseActuator, Shape, SplineCurvature};
 use crate::analysis::{BodyFrame, mean_velocity};
-use crate::beam::{Beam, BeamError};
-use crate::coupling::{Coupler, CouplingError, CouplingParams, FrictionDrag};
-use crate::fluid::{FluidParams, PanelMethod};
+use crate::beam::{Beam, BeamError, BeamState};
+use crate::coupling::{Coupler, CouplerState, CouplingError, CouplingParams, FrictionDrag};
+use crate::fluid::{FluidParams, FluidState, PanelMethod};
 
 /// A step that failed, or a state that is not healthy.
 #[derive(Debug, thiserror::Error)]
@@ -123,7 +123,7 @@ pub struct Simulation {
     case: Case,
     beam: Beam,
     fluid: PanelMethod,
-    actuator: Box<dyn Actuator>,
+    actuator: CaseActuator,
     coupler: Coupler,
     spline: SplineCurvature,
     moment: Vec<f64>,
@@ -151,7 +151,7 @@ impl Simulation {
                 case.total_steps() + 1,
                 crate::wake::evaluator_from_case(case),
             ),
-            actuator: Box::new(()),
+            actuator: CaseActuator::Passive,
             coupler: Coupler::new(coupling_params(case, true), nodes),
             spline: SplineCurvature::new(nodes),
             moment: vec![0.0; nodes],
@@ -166,7 +166,7 @@ impl Simulation {
             energy_limit: None,
         };
         sim.refresh_nodes();
-        sim.actuator = actuation::from_case(case, Shape { x: &sim.x, y: &sim.y });
+        sim.actuator = CaseActuator::from_case(case, Shape { x: &sim.x, y: &sim.y });
         sim.actuator
             .active_moment(0, 0.0, Shape { x: &sim.x, y: &sim.y }, &mut sim.moment);
         let head = sim.actuator.prescribed_head(0.0);
@@ -370,37 +370,67 @@ impl Simulation {
             .sum()
     }
 
-    /// Writes the complete state between two steps into a checkpoint: the step counter and each part's own
-    /// state (beam, coupler, fluid, actuator). Node arrays and scratch are derived, not saved.
-    pub fn save_state(&self, w: &mut crate::checkpoint::StateWriter) {
-        w.section(b"SIM ");
-        w.usize(self.step);
-        w.usize(self.last_iterations);
-        self.beam.save_state(w);
-        self.coupler.save_state(w);
-        self.fluid.save_state(w);
-        w.section(b"ACTU");
-        self.actuator.save_state(w);
+    /// The complete state between two steps, as plain data: the step counter and each part's own state.
+    /// Node arrays and scratch are derived, not saved.
+    pub fn state(&self) -> SimulationState {
+        SimulationState {
+            step: self.step,
+            last_iterations: self.last_iterations,
+            beam_time: self.beam.time(),
+            beam: self.beam.state().clone(),
+            coupler: self.coupler.state(),
+            fluid: self.fluid.state(),
+            actuator: self.actuator.state(),
+        }
     }
 
-    /// Restores what [`Simulation::save_state`] wrote into a simulation freshly built from the same case.
-    /// On an error the simulation is in an unspecified state and must be dropped.
-    pub fn restore_state(
-        &mut self,
-        r: &mut crate::checkpoint::StateReader,
-    ) -> Result<(), crate::checkpoint::CheckpointError> {
-        r.section(b"SIM ")?;
-        let total = self.case.total_steps();
-        self.step = r.usize_at_most("step", total)?;
-        self.last_iterations = r.usize("coupling iterations")?;
-        self.beam.restore_state(r)?;
-        self.coupler.restore_state(r)?;
-        self.fluid.restore_state(r)?;
-        r.section(b"ACTU")?;
-        self.actuator.restore_state(r)?;
+    /// Puts back what [`Simulation::state`] gave into a simulation freshly built from the same case; the
+    /// following steps are those of the run that was saved, bit for bit. On an error the simulation is in an
+    /// unspecified state and must be dropped.
+    pub fn set_state(&mut self, state: SimulationState) -> Result<(), StateError> {
+        self.step = crate::state::at_most("step", state.step, self.case.total_steps())?;
+        self.last_iterations = state.last_iterations;
+        self.beam.set_state(state.beam, state.beam_time)?;
+        self.coupler.set_state(state.coupler)?;
+        self.fluid.set_state(state.fluid)?;
+        self.actuator.set_state(state.actuator)?;
         self.refresh_nodes();
         Ok(())
     }
+}
+
+/// The complete state of a [`Simulation`] between two steps, as plain data ([`crate::state`]): what a
+/// checkpoint saves of it.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SimulationState {
+    /// Steps taken.
+    pub step: usize,
+    /// Fluid–structure iterations of the last step (its observation's).
+    pub last_iterations: usize,
+    /// The beam's own clock (s): the sum of its step sizes, which rounds differently from `step` dt.
+    pub beam_time: f64,
+    /// The beam's committed state.
+    pub beam: BeamState,
+    /// The coupler's last fluid loads and step count.
+    pub coupler: CouplerState,
+    /// The fluid's committed state, its wake included.
+    pub fluid: FluidState,
+    /// The actuator's history.
+    pub actuator: ActuatorState,
+}
+
+/// A saved [`SimulationState`] that does not fit the simulation of this case.
+#[derive(Debug, thiserror::Error)]
+pub enum StateError {
+    /// An array or count of the simulation, the coupler or the actuator.
+    #[error(transparent)]
+    Mismatch(#[from] crate::state::StateMismatch),
+    /// The beam's state.
+    #[error("beam {0}")]
+    Beam(#[from] BeamError),
+    /// The fluid's state.
+    #[error(transparent)]
+    Fluid(#[from] crate::fluid::FluidError),
 }
 
 /// Coupling controls of a case.

@@ -1,6 +1,7 @@
 //! Delayed curvature feedback M_f(s, t) = chi kappa(s, t - tau) (Eq. 6).
 
 use super::{Actuator, Shape, SplineCurvature};
+use crate::state::{StateMismatch, copy_exact};
 
 /// Feedback on the spline curvature delayed by a whole number of steps, held in a ring buffer.
 ///
@@ -14,6 +15,16 @@ pub struct DelayedFeedback {
     /// Nodal curvature of the last `delay_steps` accepted steps; slot `step % delay_steps`.
     history: Vec<f64>,
     nodes: usize,
+}
+
+/// The state of [`DelayedFeedback`] ([`crate::state`]).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct FeedbackState {
+    /// The delay in steps, saved to refuse a history of another delay.
+    pub delay_steps: usize,
+    /// Nodal spline curvature (1/m) of the last `max(delay_steps, 1)` accepted steps, one slot of N + 1 values
+    /// per step; the slot of step k is `k % delay_steps`.
+    pub history: Vec<f64>,
 }
 
 impl DelayedFeedback {
@@ -42,6 +53,26 @@ impl DelayedFeedback {
         self.delay_steps
     }
 
+    /// The delay history, as plain data.
+    pub fn state(&self) -> FeedbackState {
+        FeedbackState {
+            delay_steps: self.delay_steps,
+            history: self.history.clone(),
+        }
+    }
+
+    /// Puts back what [`DelayedFeedback::state`] gave; refuses another delay or node count.
+    pub fn set_state(&mut self, state: FeedbackState) -> Result<(), StateMismatch> {
+        if state.delay_steps != self.delay_steps {
+            return Err(StateMismatch::Value {
+                field: "actuator.delay_steps",
+                found: state.delay_steps,
+                expected: self.delay_steps,
+            });
+        }
+        copy_exact("actuator.history", &mut self.history, &state.history)
+    }
+
     fn slot(&self, step: usize) -> std::ops::Range<usize> {
         let s = step % self.delay_steps.max(1);
         s * self.nodes..(s + 1) * self.nodes
@@ -59,27 +90,6 @@ impl Actuator for DelayedFeedback {
         for m in out.iter_mut() {
             *m *= self.gain;
         }
-    }
-
-    fn save_state(&self, w: &mut crate::checkpoint::StateWriter) {
-        w.section(b"DFBK");
-        w.usize(self.delay_steps);
-        w.f64s(&self.history);
-    }
-
-    fn restore_state(
-        &mut self,
-        r: &mut crate::checkpoint::StateReader,
-    ) -> Result<(), crate::checkpoint::CheckpointError> {
-        r.section(b"DFBK")?;
-        let d = r.usize("feedback delay steps")?;
-        if d != self.delay_steps {
-            return Err(crate::checkpoint::CheckpointError::Payload(format!(
-                "feedback delay of {d} steps, the case has {}",
-                self.delay_steps
-            )));
-        }
-        r.f64s_into("feedback history", &mut self.history)
     }
 
     fn commit(&mut self, step: usize, shape: Shape<'_>) {

@@ -209,14 +209,36 @@ impl BeamParams {
 }
 
 /// Positions, velocities and accelerations of all DOFs, 3(N+1) each in the order (x_i, y_i, theta_i).
-#[derive(Debug, Clone, PartialEq)]
+///
+/// Plain data ([`crate::state`]): between steps the trial equals the committed state and the workspace holds
+/// nothing, so [`Beam::state`] and [`Beam::time`] are all a restart needs ([`Beam::set_state`] puts them back).
+/// Serialised as three arrays of f64.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct BeamState {
     /// Node positions (m) and tangent angles (rad).
+    #[serde(with = "dvector_as_array")]
     pub q: DVector<f64>,
     /// Their rates (m/s, rad/s).
+    #[serde(with = "dvector_as_array")]
     pub v: DVector<f64>,
     /// Their second rates (m/s^2, rad/s^2).
+    #[serde(with = "dvector_as_array")]
     pub a: DVector<f64>,
+}
+
+/// The serde form of a `DVector<f64>`: its values as one array (nalgebra's own adds the shape, which the
+/// length already gives).
+mod dvector_as_array {
+    use nalgebra::DVector;
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    pub fn serialize<S: Serializer>(v: &DVector<f64>, s: S) -> Result<S::Ok, S::Error> {
+        v.as_slice().serialize(s)
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<DVector<f64>, D::Error> {
+        Vec::<f64>::deserialize(d).map(DVector::from_vec)
+    }
 }
 
 impl BeamState {
@@ -489,31 +511,6 @@ impl Beam {
         self.trial_dt = None;
         self.ws.delta.fill(0.0);
         Ok(())
-    }
-
-    /// Writes the committed state and its time into a checkpoint (see [`crate::checkpoint`]). Between steps the
-    /// trial equals the committed state and the workspace holds nothing, so this is all a restart needs.
-    pub fn save_state(&self, w: &mut crate::checkpoint::StateWriter) {
-        w.section(b"BEAM");
-        w.f64(self.time);
-        w.f64s(self.state.q.as_slice());
-        w.f64s(self.state.v.as_slice());
-        w.f64s(self.state.a.as_slice());
-    }
-
-    /// Restores what [`Beam::save_state`] wrote, bit for bit.
-    pub fn restore_state(
-        &mut self,
-        r: &mut crate::checkpoint::StateReader,
-    ) -> Result<(), crate::checkpoint::CheckpointError> {
-        r.section(b"BEAM")?;
-        let time = r.f64()?;
-        let mut state = self.state.clone();
-        r.f64s_into("beam q", state.q.as_mut_slice())?;
-        r.f64s_into("beam v", state.v.as_mut_slice())?;
-        r.f64s_into("beam a", state.a.as_mut_slice())?;
-        self.set_state(state, time)
-            .map_err(|e| crate::checkpoint::CheckpointError::Payload(e.to_string()))
     }
 
     /// The trial becomes the committed state, at time + dt of the last solve.

@@ -115,9 +115,11 @@ mod added_mass;
 pub mod linear;
 pub mod plate;
 pub mod shedding;
+mod state;
 pub mod theory;
 
 pub use added_mass::{AddedMass, added_mass};
+pub use state::FluidState;
 
 use crate::config::LinearSolver;
 use crate::wake::far::min_max;
@@ -223,6 +225,9 @@ pub enum FluidError {
     /// `solve` before `start`.
     #[error("the panel method must be started before it is solved")]
     NotStarted,
+    /// A saved state that does not fit this panel method ([`PanelMethod::set_state`]).
+    #[error(transparent)]
+    State(#[from] crate::state::StateMismatch),
 }
 
 /// Fluid loads of one solve, on the body (see the module docs for the sign conventions).
@@ -904,7 +909,7 @@ impl PanelMethod {
     /// Adams–Bashforth), the potential-jump history, the bound vortices, the trailing edge, the previous
     /// inverse (Newton solver), the last shed particle and the step sizes. The trial state is not saved: it is rebuilt by the next
     /// solve.
-    pub fn save_state(&self, w: &mut crate::checkpoint::StateWriter) {
+    pub fn save_state(&self, w: &mut crate::checkpoint::legacy::StateWriter) {
         w.section(b"FLUI");
         w.bool(self.started);
         w.f64(self.t_c);
@@ -942,7 +947,7 @@ impl PanelMethod {
     /// in the run that was saved. Allocates nothing within the wake capacity.
     pub fn restore_state(
         &mut self,
-        r: &mut crate::checkpoint::StateReader,
+        r: &mut crate::checkpoint::legacy::StateReader,
     ) -> Result<(), crate::checkpoint::CheckpointError> {
         use crate::checkpoint::CheckpointError;
         r.section(b"FLUI")?;
