@@ -27,8 +27,9 @@
 //! back with `f64::from_bits`, and it has no maps or padding whose order or content could vary. Its wire format
 //! is specified and stable for all 1.x releases, and it is maintained. bincode 2 would serve as well
 //! technically, but it is no longer maintained (its last release, 3.0.0, is an empty crate announcing so).
-//! postcard is also small: with `default-features = false` and `use-std` it pulls in only `cobs` (its optional
-//! framing, unused here) besides serde. Integers are varints, so counts take a byte or two.
+//! postcard is also small: with `default-features = false` and `use-std` it pulls in only serde and `cobs` (the
+//! crate behind its COBS framing, which this file does not use). Integers are varints, so counts take a byte
+//! or two.
 //!
 //! A file of another version, with a wrong length or checksum, of another case, or whose payload does not
 //! decode is refused with a [`CheckpointError`] naming the file; the caller restores into a freshly built
