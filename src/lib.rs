@@ -62,8 +62,9 @@
 //!   charts of the delayed damped oscillator.
 //! - [`config`] (the parameters of §2 and §3): the case file (TOML), its defaults (the paper's swimmer under
 //!   the feedback of Fig. 2) and validation.
-//! - [`run`], [`checkpoint`], [`io`], [`viz`], [`plot`] and `cli` (not in the paper): a whole run with its
-//!   outputs and checkpoints, files and snapshots, pictures, and the `swimfsi` command line.
+//! - [`state`], [`run`], [`checkpoint`], [`io`], [`viz`], [`plot`] and `cli` (not in the paper): each part's
+//!   state as plain data, a whole run with its outputs and checkpoints, files and snapshots, pictures, and
+//!   the `swimfsi` command line.
 
 pub mod actuation;
 pub mod analysis;
@@ -80,6 +81,7 @@ pub mod plot;
 pub mod reproduce;
 pub mod run;
 pub mod sim;
+pub mod state;
 pub mod sweep;
 pub mod viz;
 pub mod wake;

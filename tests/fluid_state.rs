@@ -89,15 +89,18 @@ fn a_state_that_does_not_fit_is_refused_by_name() {
     let before = serde_json::to_string(&small.state()).unwrap();
     let message = |e: FluidError| e.to_string();
     let e = small.set_state(a.state()).unwrap_err();
-    assert!(message(e).contains("particles"), "names the wake's particles");
+    assert!(
+        message(e).contains("fluid.wake.particles.x"),
+        "names the wake's particles"
+    );
     let mut bad = a.state();
     bad.body.mu1.pop();
     let e = a.set_state(bad).unwrap_err();
-    assert!(message(e).contains("mu1"), "names mu1");
+    assert!(message(e).contains("fluid.body.mu1"), "names mu1");
     let mut bad = a.state();
     bad.wake.u.pop();
     let e = a.set_state(bad).unwrap_err();
-    assert!(message(e).contains("velocities u"), "names u");
+    assert!(message(e).contains("fluid.wake.u "), "names u");
     assert_eq!(
         serde_json::to_string(&small.state()).unwrap(),
         before,

@@ -239,9 +239,9 @@ pub enum FluidError {
     /// `solve` before `start`.
     #[error("the panel method must be started before it is solved")]
     NotStarted,
-    /// A [`FluidState`] that does not fit the sizes this panel method was built with.
-    #[error("fluid state does not fit this panel method: {0}")]
-    State(String),
+    /// A saved state that does not fit this panel method ([`PanelMethod::set_state`]).
+    #[error(transparent)]
+    State(#[from] crate::state::StateMismatch),
 }
 
 /// Fluid loads of one solve, on the body (see the module docs for the sign conventions).

@@ -1,9 +1,9 @@
 //! The fluid's committed state as plain data ([`FluidState`]: the body's flow and the wake's), how a panel
-//! method gives and takes it, and the checkpoint section written from it.
+//! method gives and takes it.
 
 use super::{FluidError, PanelMethod};
-use crate::checkpoint::{CheckpointError, StateReader, StateWriter};
-use crate::wake::{BodyNodes, Particles, WakeState};
+use crate::state::StateMismatch;
+use crate::wake::{BodyNodes, WakeState};
 use serde::{Deserialize, Serialize};
 
 /// The committed flow on the body between two steps, as plain data (nodes 0..=N from the head, N panels).
@@ -86,35 +86,33 @@ impl PanelMethod {
     /// within the wake capacity.
     pub fn set_state(&mut self, state: FluidState) -> Result<(), FluidError> {
         let (nodes, b) = (self.n + 1, &state.body);
-        let fail = |what: String| Err(FluidError::State(what));
-        for (what, len, want) in [
-            ("mu1", b.mu1.len(), nodes - 1),
-            ("mu2", b.mu2.len(), nodes - 1),
-            ("bound_x", b.bound_x.len(), nodes),
-            ("bound_y", b.bound_y.len(), nodes),
-            ("bound_gamma", b.bound_gamma.len(), nodes),
+        for (field, found, expected) in [
+            ("fluid.body.mu1", b.mu1.len(), nodes - 1),
+            ("fluid.body.mu2", b.mu2.len(), nodes - 1),
+            ("fluid.body.bound_x", b.bound_x.len(), nodes),
+            ("fluid.body.bound_y", b.bound_y.len(), nodes),
+            ("fluid.body.bound_gamma", b.bound_gamma.len(), nodes),
         ] {
-            if len != want {
-                return fail(format!("{what} has {len} values, the body has {want}"));
+            if found != expected {
+                return Err(StateMismatch::Length { field, found, expected }.into());
             }
         }
         let inverse = b.previous_inverse.len();
         if inverse != 0 && inverse != nodes * nodes {
-            return fail(format!(
-                "previous_inverse has {inverse} values, the influence matrix {} (or none)",
-                nodes * nodes
-            ));
+            // Empty means "no inverse yet"; anything else must be the whole matrix.
+            return Err(StateMismatch::Length {
+                field: "fluid.body.previous_inverse",
+                found: inverse,
+                expected: nodes * nodes,
+            }
+            .into());
         }
-        if b.history > 2 {
-            return fail(format!("history = {} exceeds 2", b.history));
-        }
+        crate::state::at_most("fluid.body.history", b.history, 2)?;
         let body = BodyNodes {
             x: &b.bound_x,
             y: &b.bound_y,
         };
-        self.wake
-            .set_state(&state.wake, body)
-            .map_err(|e| FluidError::State(e.to_string()))?;
+        self.wake.set_state(&state.wake, body)?;
         let c = &mut self.committed;
         c.started = b.started;
         c.time = b.time;
@@ -133,129 +131,4 @@ impl PanelMethod {
         self.trial.solved = None;
         Ok(())
     }
-
-    /// Writes [`PanelMethod::state`] into a checkpoint section, in the order of the checkpoint format: the
-    /// wake, its last two velocity evaluations (for Adams–Bashforth), the potential-jump history, the
-    /// bound vortices, the trailing edge, the previous inverse (Newton solver, zeros when there is none), the
-    /// last shed particle, the step sizes and the wake's accounts.
-    pub fn save_state(&self, w: &mut StateWriter) {
-        let s = self.state();
-        let (b, wake) = (&s.body, &s.wake);
-        w.section(b"FLUI");
-        w.bool(b.started);
-        w.f64(b.time);
-        w.f64(b.step);
-        w.f64s(&wake.particles.x);
-        w.f64s(&wake.particles.y);
-        w.f64s(&wake.particles.gamma);
-        w.f64s(&wake.u);
-        w.f64s(&wake.v);
-        w.f64s(&wake.u_old);
-        w.f64s(&wake.v_old);
-        w.usize(wake.with_history);
-        w.f64s(&b.mu1);
-        w.f64s(&b.mu2);
-        w.usize(b.history);
-        w.f64(b.trailing_edge[0]);
-        w.f64(b.trailing_edge[1]);
-        w.f64(b.shed[0]);
-        w.f64(b.shed[1]);
-        w.f64(b.shed[2]);
-        w.f64s(&b.bound_x);
-        w.f64s(&b.bound_y);
-        w.f64s(&b.bound_gamma);
-        w.bool(!b.previous_inverse.is_empty());
-        let nodes = self.n + 1;
-        if b.previous_inverse.is_empty() {
-            w.f64s(&vec![0.0; nodes * nodes]);
-        } else {
-            w.f64s(&b.previous_inverse);
-        }
-        w.usize(s.newton_fallbacks);
-        w.usize(wake.removed_count);
-        w.f64(wake.removed_circulation);
-        w.usize(wake.reflections);
-        w.usize(wake.absorbed_count);
-        w.f64(wake.absorbed_circulation);
-    }
-
-    /// Restores what [`PanelMethod::save_state`] wrote, bit for bit, through [`PanelMethod::set_state`].
-    pub fn restore_state(&mut self, r: &mut StateReader) -> Result<(), CheckpointError> {
-        r.section(b"FLUI")?;
-        let (nodes, cap) = (self.n + 1, self.wake.capacity());
-        let started = r.bool("fluid started")?;
-        let (time, step) = (r.f64()?, r.f64()?);
-        let particles = Particles {
-            x: read_vec(r, "wake x", cap)?,
-            y: read_vec(r, "wake y", cap)?,
-            gamma: read_vec(r, "wake gamma", cap)?,
-        };
-        let (u, v) = (read_vec(r, "wake u", cap)?, read_vec(r, "wake v", cap)?);
-        let (u_old, v_old) = (read_vec(r, "wake u old", cap)?, read_vec(r, "wake v old", cap)?);
-        let with_history = r.usize_at_most("wake n_old", particles.len())?;
-        let mu1 = read_exact(r, "fluid mu1", nodes - 1)?;
-        let mu2 = read_exact(r, "fluid mu2", nodes - 1)?;
-        let history = r.usize_at_most("fluid history", 2)?;
-        let trailing_edge = [r.f64()?, r.f64()?];
-        let shed = [r.f64()?, r.f64()?, r.f64()?];
-        let bound_x = read_exact(r, "bound x", nodes)?;
-        let bound_y = read_exact(r, "bound y", nodes)?;
-        let bound_gamma = read_exact(r, "bound gamma", nodes)?;
-        let have_inverse = r.bool("fluid have_inverse")?;
-        let mut previous_inverse = read_exact(r, "fluid previous inverse", nodes * nodes)?;
-        if !have_inverse {
-            previous_inverse.clear();
-        }
-        let newton_fallbacks = r.usize("newton fallbacks")?;
-        let removed_count = r.usize("far-wake removed count")?;
-        let removed_circulation = r.f64()?;
-        let reflections = r.usize("wake reflections")?;
-        let (absorbed_count, absorbed_circulation) = (r.usize("wake absorptions")?, r.f64()?);
-        let state = FluidState {
-            body: BodyFlowState {
-                started,
-                time,
-                step,
-                mu1,
-                mu2,
-                history,
-                trailing_edge,
-                shed,
-                bound_x,
-                bound_y,
-                bound_gamma,
-                previous_inverse,
-            },
-            newton_fallbacks,
-            wake: WakeState {
-                particles,
-                u,
-                v,
-                u_old,
-                v_old,
-                with_history,
-                removed_count,
-                removed_circulation,
-                reflections,
-                absorbed_count,
-                absorbed_circulation,
-            },
-        };
-        self.set_state(state)
-            .map_err(|e| CheckpointError::Payload(e.to_string()))
-    }
-}
-
-/// An array of at most `max` values.
-fn read_vec(r: &mut StateReader, what: &str, max: usize) -> Result<Vec<f64>, CheckpointError> {
-    let mut v = Vec::new();
-    r.f64s_vec(what, max, &mut v)?;
-    Ok(v)
-}
-
-/// An array of exactly `len` values.
-fn read_exact(r: &mut StateReader, what: &str, len: usize) -> Result<Vec<f64>, CheckpointError> {
-    let mut v = vec![0.0; len];
-    r.f64s_into(what, &mut v)?;
-    Ok(v)
 }

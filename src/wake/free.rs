@@ -25,6 +25,7 @@
 
 use super::far::min_max;
 use super::{FarWake, FarWakeParams, Kernel, Particles, WakeVelocity};
+use crate::state::StateMismatch;
 use serde::{Deserialize, Serialize};
 
 /// How a particle shed in the last step, which has no previous velocity, takes its first convection step.
@@ -102,11 +103,6 @@ pub struct WakeState {
     /// Their circulation (m^2/s).
     pub absorbed_circulation: f64,
 }
-
-/// A [`WakeState`] that does not fit the wake it is given to.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("wake state: {0}")]
-pub struct WakeStateError(pub String);
 
 /// Variable-step Adams–Bashforth weights (b1, b0) on the last and the previous velocity for a step `dt` (s)
 /// after one of `previous_dt` (s); (1, 0), forward Euler, when there was none (`previous_dt` = 0).
@@ -464,34 +460,40 @@ impl Wake {
     /// which particles are frozen). Refuses, naming the array, one that does not fit: more particles than the
     /// capacity, per-particle arrays of different lengths, a history longer than the wake. The next trial step
     /// continues as it would have from the state's run. Allocates nothing within the capacity.
-    pub fn set_state(&mut self, state: &WakeState, body: BodyNodes) -> Result<(), WakeStateError> {
+    pub fn set_state(&mut self, state: &WakeState, body: BodyNodes) -> Result<(), StateMismatch> {
         let m = state.particles.len();
         let cap = self.capacity;
-        let fail = |what: String| Err(WakeStateError(what));
         if m > cap {
-            return fail(format!("{m} particles, the wake was built for at most {cap}"));
+            return Err(StateMismatch::TooLong {
+                field: "fluid.wake.particles.x",
+                found: m,
+                max: cap,
+            });
         }
-        if state.particles.y.len() != m || state.particles.gamma.len() != m {
-            return fail(format!(
-                "particle arrays of different lengths (x {m}, y {}, gamma {})",
-                state.particles.y.len(),
-                state.particles.gamma.len()
-            ));
+        for (field, found) in [
+            ("fluid.wake.particles.y", state.particles.y.len()),
+            ("fluid.wake.particles.gamma", state.particles.gamma.len()),
+            ("fluid.wake.u", state.u.len()),
+            ("fluid.wake.v", state.v.len()),
+        ] {
+            if found != m {
+                return Err(StateMismatch::Length {
+                    field,
+                    found,
+                    expected: m,
+                });
+            }
         }
-        if state.u.len() != m || state.v.len() != m {
-            return fail(format!(
-                "velocities u ({}) and v ({}) do not cover the {m} particles",
-                state.u.len(),
-                state.v.len()
-            ));
-        }
-        let h = state.with_history;
-        if h > m {
-            return fail(format!("with_history = {h} exceeds the {m} particles"));
-        }
-        for (what, len) in [("u_old", state.u_old.len()), ("v_old", state.v_old.len())] {
-            if len < h || len > cap {
-                return fail(format!("{what} has {len} values, the history needs {h} to {cap}"));
+        let h = crate::state::at_most("fluid.wake.with_history", state.with_history, m)?;
+        for (field, found) in [
+            ("fluid.wake.u_old", state.u_old.len()),
+            ("fluid.wake.v_old", state.v_old.len()),
+        ] {
+            if found < h {
+                return Err(StateMismatch::TooShort { field, found, min: h });
+            }
+            if found > cap {
+                return Err(StateMismatch::TooLong { field, found, max: cap });
             }
         }
         let copy = |to: &mut Vec<f64>, from: &[f64]| {

@@ -37,7 +37,7 @@ pub mod sample;
 pub use direct::DirectSum;
 pub use far::{FarWake, FarWakeParams, FarWakeReport};
 pub use fmm::{FastSum, FastSumParams, MAX_ORDER, order_for_tolerance};
-pub use free::{Absorption, BodyNodes, Crossing, FirstStep, Wake, WakeState, WakeStateError, adams_bashforth_weights};
+pub use free::{Absorption, BodyNodes, Crossing, FirstStep, Wake, WakeState, adams_bashforth_weights};
 pub use near_field::{GAUSSIAN_CUTOFF, gaussian_cutoff};
 
 use crate::Case;
