@@ -25,7 +25,6 @@ use crate::io::snapshot::SnapshotRecorder;
 use crate::io::{self, CsvWriter, OutputError};
 use crate::sim::{Observation, SimError, Simulation};
 use serde::Serialize;
-use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -93,14 +92,24 @@ pub enum RunError {
 }
 
 /// How to run.
-#[derive(Debug, Clone)]
+#[derive(Clone)]
 pub struct RunOptions {
     /// Output directory.
     pub out: PathBuf,
     /// Overwrite a previous run's files.
     pub force: bool,
-    /// Show progress on stderr.
-    pub progress: bool,
+    /// Told of each step (the command line's progress bar); `None` reports nothing.
+    pub progress: Option<Arc<dyn RunProgress>>,
+}
+
+impl std::fmt::Debug for RunOptions {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("RunOptions")
+            .field("out", &self.out)
+            .field("force", &self.force)
+            .field("progress", &self.progress.is_some())
+            .finish()
+    }
 }
 
 /// Outside control of a running case.
@@ -226,14 +235,8 @@ pub fn resume_run(options: &RunOptions, control: &RunControl) -> Result<RunSumma
                 for r in &refused {
                     eprintln!("warning: skipped {r}");
                 }
-                if options.progress {
-                    eprintln!(
-                        "resuming {} from step {} of {} ({})",
-                        dir.display(),
-                        sim.steps(),
-                        case.total_steps(),
-                        path.display()
-                    );
+                if let Some(progress) = &options.progress {
+                    progress.resumed(dir, sim.steps(), case.total_steps(), path);
                 }
                 return drive(&case, options, control, sim, recorder, SnapshotRecorder::none(), tally);
             }
@@ -291,7 +294,7 @@ fn drive(
     let total = case.total_steps();
     let window = case.analysis.window_steps;
     let mut checkpoints = Checkpointer::new(case, out);
-    let mut progress = Progress::new(total, options.progress);
+    let progress = options.progress.as_deref().unwrap_or(&());
     for step in sim.steps() + 1..=total {
         match sim.step() {
             Ok(obs) => {
@@ -303,7 +306,7 @@ fn drive(
                     recorder.window(&obs, sim.nodes().1);
                 }
                 recorder.last = Some(obs);
-                progress.tick(step, obs.t, obs.v_par);
+                progress.step(step, total, &obs);
             }
             Err(error) => {
                 progress.finish();
@@ -595,47 +598,15 @@ impl Recorder {
     }
 }
 
-/// A progress bar on a terminal, plain periodic lines otherwise.
-struct Progress {
-    bar: Option<indicatif::ProgressBar>,
-    enabled: bool,
-    total: usize,
-    last_line: Instant,
+/// Watches a run step by step: the command line draws its progress bar from it; `()` ignores everything.
+/// Called on the stepping thread after every step, so it should be cheap.
+pub trait RunProgress: Send + Sync {
+    /// The run in `dir` continues from step `step` of `total`, restored from `checkpoint`.
+    fn resumed(&self, _dir: &Path, _step: usize, _total: usize, _checkpoint: &Path) {}
+    /// Step `step` of `total` finished with `observation`.
+    fn step(&self, _step: usize, _total: usize, _observation: &Observation) {}
+    /// The run stopped stepping: finished, failed or interrupted.
+    fn finish(&self) {}
 }
 
-impl Progress {
-    fn new(total: usize, enabled: bool) -> Self {
-        let bar = (enabled && std::io::stderr().is_terminal()).then(|| {
-            let b = indicatif::ProgressBar::new(total as u64);
-            b.set_style(
-                indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} steps  {msg}  [{elapsed} < {eta}]")
-                    .expect("valid template"),
-            );
-            b
-        });
-        Progress {
-            bar,
-            enabled,
-            total,
-            last_line: Instant::now(),
-        }
-    }
-
-    fn tick(&mut self, step: usize, t: f64, v_par: f64) {
-        if let Some(b) = &self.bar {
-            if step.is_multiple_of(64) || step == self.total {
-                b.set_position(step as u64);
-                b.set_message(format!("t = {t:.2} s  V_par = {v_par:+.4} m/s"));
-            }
-        } else if self.enabled && (self.last_line.elapsed().as_secs_f64() > 10.0 || step == self.total) {
-            self.last_line = Instant::now();
-            eprintln!("step {step}/{}  t = {t:.3} s  V_par = {v_par:+.5} m/s", self.total);
-        }
-    }
-
-    fn finish(&self) {
-        if let Some(b) = &self.bar {
-            b.finish();
-        }
-    }
-}
+impl RunProgress for () {}

@@ -213,7 +213,7 @@ fn rig_amplitude_ratio_peaks_at_the_first_fluid_loaded_frequency() {
             jobs: 2,
             shard: None,
             retry_failed: false,
-            progress: false,
+            progress: None,
         },
     )
     .unwrap();
@@ -285,7 +285,7 @@ fn heave_run_resumed_inside_the_window_is_bit_identical() {
     let opts = |dir: &Path| RunOptions {
         out: dir.to_path_buf(),
         force: false,
-        progress: false,
+        progress: None,
     };
     let whole = d.join("whole");
     let reference = run_case_with(&case, &opts(&whole), &RunControl::default()).unwrap();
@@ -345,7 +345,7 @@ fn only_the_heave_rig_reports_an_amplitude_ratio() {
         &RunOptions {
             out: d.join("out"),
             force: false,
-            progress: false,
+            progress: None,
         },
         &RunControl::default(),
     )

@@ -134,7 +134,7 @@ fn a_run_writes_snapshots_and_refuses_to_mix_with_an_old_run() {
     let opts = RunOptions {
         out: dir.clone(),
         force: false,
-        progress: false,
+        progress: None,
     };
     run_case(&case, &opts).unwrap();
     let r = SnapshotReader::open(&dir).unwrap();
@@ -224,7 +224,7 @@ fn an_independent_python_reader_parses_npy_vtp_and_pvd() {
         &RunOptions {
             out: dir.clone(),
             force: false,
-            progress: false,
+            progress: None,
         },
     )
     .unwrap();
@@ -259,7 +259,7 @@ fn plotting_and_animating_a_short_run_takes_well_under_seconds() {
         &RunOptions {
             out: dir.clone(),
             force: false,
-            progress: false,
+            progress: None,
         },
     )
     .unwrap();
@@ -303,7 +303,7 @@ fn a_run_without_snapshots_plots_what_it_can_and_says_why() {
         &RunOptions {
             out: dir.clone(),
             force: false,
-            progress: false,
+            progress: None,
         },
     )
     .unwrap();

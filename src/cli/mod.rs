@@ -6,6 +6,7 @@ mod fluid;
 mod init;
 mod modes;
 mod plot;
+mod progress;
 mod run;
 mod stability;
 mod sweep;
@@ -157,7 +158,7 @@ pub fn main() -> ExitCode {
             &out,
             quick,
             jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())),
-            true,
+            Some(progress::PointProgress::shared()),
         ),
         Command::Run {
             case,

@@ -1,5 +1,6 @@
 //! `swimfsi run [CASE] --out DIR`: the main job; `swimfsi run --resume DIR` continues an interrupted one.
 
+use super::progress::StepProgress;
 use crate::Case;
 use crate::run::{RunControl, RunOptions, RunSummary, resume_run, run_case_with};
 use std::path::{Path, PathBuf};
@@ -11,7 +12,7 @@ pub fn run(case: Option<&Path>, out: PathBuf, force: bool, quiet: bool) -> anyho
     let options = RunOptions {
         out: out.clone(),
         force,
-        progress: !quiet,
+        progress: (!quiet).then(StepProgress::shared),
     };
     if !quiet {
         eprintln!(
@@ -32,7 +33,7 @@ pub fn resume(dir: PathBuf, quiet: bool) -> anyhow::Result<()> {
     let options = RunOptions {
         out: dir.clone(),
         force: false,
-        progress: !quiet,
+        progress: (!quiet).then(StepProgress::shared),
     };
     let control = stop_on_signals()?;
     let s = resume_run(&options, &control)?;

@@ -1,5 +1,6 @@
 //! `swimfsi sweep SWEEP.toml --out DIR [--jobs N] [--shard I/N]` and `swimfsi sweep --collect DIR`.
 
+use super::progress::PointProgress;
 use crate::sweep::{PointOutcome, Sweep, SweepOptions, collect, run_sweep};
 use anyhow::{Context, bail};
 use std::path::{Path, PathBuf};
@@ -38,7 +39,7 @@ pub fn run(a: Args<'_>) -> anyhow::Result<()> {
         jobs,
         shard,
         retry_failed: a.retry_failed,
-        progress: !a.quiet,
+        progress: (!a.quiet).then(PointProgress::shared),
     };
     let outcomes = run_sweep(&sweep, &options).with_context(|| format!("sweep into {}", out.display()))?;
     let count = |f: fn(&PointOutcome) -> bool| outcomes.iter().filter(|(_, o)| f(o)).count();

@@ -4,11 +4,12 @@
 
 use crate::Case;
 use crate::coupling::fluid_loaded_frequencies;
-use crate::sweep::{Sweep, SweepOptions, run_sweep};
+use crate::sweep::{Sweep, SweepOptions, SweepProgress, run_sweep};
 use crate::viz::{SweepCurves, plot_sweep_curves};
 use anyhow::{Context, bail};
 use std::fmt::Write as _;
 use std::path::Path;
+use std::sync::Arc;
 
 /// The reproducible items.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -45,7 +46,13 @@ fn preset(figure: Figure, quick: bool) -> Option<&'static str> {
 }
 
 /// Runs the sweep preset of a swept figure into `out` and returns the sweep.
-fn run_preset(figure: Figure, out: &Path, quick: bool, jobs: usize, progress: bool) -> anyhow::Result<Sweep> {
+fn run_preset(
+    figure: Figure,
+    out: &Path,
+    quick: bool,
+    jobs: usize,
+    progress: Option<Arc<dyn SweepProgress>>,
+) -> anyhow::Result<Sweep> {
     let text = preset(figure, quick).expect("swept figures have presets");
     let sweep = Sweep::from_toml_str(text, &format!("{figure:?} preset"), None)?;
     let options = SweepOptions {
@@ -60,7 +67,13 @@ fn run_preset(figure: Figure, out: &Path, quick: bool, jobs: usize, progress: bo
 }
 
 /// Reproduces `figure` into `out` with `jobs` parallel runs.
-pub fn reproduce(figure: Figure, out: &Path, quick: bool, jobs: usize, progress: bool) -> anyhow::Result<()> {
+pub fn reproduce(
+    figure: Figure,
+    out: &Path,
+    quick: bool,
+    jobs: usize,
+    progress: Option<Arc<dyn SweepProgress>>,
+) -> anyhow::Result<()> {
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     match figure {
         Figure::Table1 => table1(out),

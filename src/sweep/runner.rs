@@ -8,13 +8,12 @@ use super::{Point, Sweep};
 use crate::io::{self, OutputError};
 use crate::run::{RunOptions, run_case};
 use rayon::prelude::*;
-use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use std::sync::atomic::{AtomicUsize, Ordering};
-use std::time::Instant;
 
 /// How to run a sweep.
-#[derive(Debug, Clone)]
+#[derive(Clone)]
 pub struct SweepOptions {
     /// Sweep directory.
     pub out: PathBuf,
@@ -24,9 +23,34 @@ pub struct SweepOptions {
     pub shard: Option<(usize, usize)>,
     /// Run again the points that failed before.
     pub retry_failed: bool,
-    /// Show progress on stderr.
-    pub progress: bool,
+    /// Told of each finished point (the command line's progress bar); `None` reports nothing.
+    pub progress: Option<Arc<dyn SweepProgress>>,
 }
+
+impl std::fmt::Debug for SweepOptions {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("SweepOptions")
+            .field("out", &self.out)
+            .field("jobs", &self.jobs)
+            .field("shard", &self.shard)
+            .field("retry_failed", &self.retry_failed)
+            .field("progress", &self.progress.is_some())
+            .finish()
+    }
+}
+
+/// Watches a sweep point by point: the command line draws its progress bar from it; `()` ignores
+/// everything. Called from the worker threads.
+pub trait SweepProgress: Send + Sync {
+    /// The sweep starts: `points` points (of the shard), `to_run` of them still to run.
+    fn start(&self, _points: usize, _to_run: usize) {}
+    /// Point `id` ended with `outcome`, the `done`-th of the `to_run` points to run.
+    fn point(&self, _done: usize, _to_run: usize, _id: &str, _outcome: &PointOutcome) {}
+    /// All points to run ended.
+    fn finish(&self) {}
+}
+
+impl SweepProgress for () {}
 
 /// What became of a point in this invocation.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -67,24 +91,9 @@ pub fn run_sweep(sweep: &Sweep, options: &SweepOptions) -> Result<Vec<(usize, Po
         .filter(|p| needs_run(&options.out, p, options.retry_failed))
         .collect();
     let done = AtomicUsize::new(0);
-    let started = Instant::now();
     let total = todo.len();
-    let bar = (options.progress && std::io::stderr().is_terminal()).then(|| {
-        let b = indicatif::ProgressBar::new(total as u64);
-        b.set_style(
-            indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} points  [{elapsed} < {eta}]")
-                .expect("valid template"),
-        );
-        b
-    });
-    if options.progress {
-        eprintln!(
-            "{} points, {} to run, {} already done",
-            points.len(),
-            total,
-            points.len() - total
-        );
-    }
+    let progress = options.progress.as_deref().unwrap_or(&());
+    progress.start(points.len(), total);
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(options.jobs.max(1))
         .build()
@@ -95,19 +104,12 @@ pub fn run_sweep(sweep: &Sweep, options: &SweepOptions) -> Result<Vec<(usize, Po
             .map(|p| {
                 let outcome = run_point(&options.out, p, &keys);
                 let k = done.fetch_add(1, Ordering::Relaxed) + 1;
-                if let Some(b) = &bar {
-                    b.set_position(k as u64);
-                } else if options.progress {
-                    let eta = started.elapsed().as_secs_f64() / k as f64 * (total - k) as f64;
-                    eprintln!("point {k}/{total} ({}): {:?}, ETA {eta:.0} s", p.id, outcome);
-                }
+                progress.point(k, total, &p.id, &outcome);
                 (p.index, outcome)
             })
             .collect()
     });
-    if let Some(b) = bar {
-        b.finish();
-    }
+    progress.finish();
     let mut all: Vec<(usize, PointOutcome)> = outcomes;
     for p in points {
         if !all.iter().any(|(i, _)| *i == p.index) {
@@ -138,7 +140,7 @@ fn run_point(out: &Path, p: &Point, keys: &[String]) -> PointOutcome {
     let options = RunOptions {
         out: dir.clone(),
         force: true,
-        progress: false,
+        progress: None,
     };
     // A point interrupted mid-run (not failed) continues from its checkpoint; if that is refused, it starts over.
     let interrupted =
