@@ -1,7 +1,8 @@
 //! `swimfsi stability`: stability chart of the reduced model y'' + eta*delta*y' + delta*y = b*y(t - tau)
-//! (the paper's §3.4, Fig. 8). See [`crate::delay::chart`] for the files and their columns.
+//! (the paper's §3.4, Fig. 8). See [`crate::viz::stability`] for the files and their columns.
 
 use crate::delay::{Chart, ChartSpec};
+use crate::viz::write_stability_chart;
 use std::path::PathBuf;
 
 /// Flags of `swimfsi stability`.
@@ -59,7 +60,7 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
         ..ChartSpec::default()
     };
     let chart = Chart::compute(&spec)?;
-    chart.write(&a.out)?;
+    write_stability_chart(&chart, &a.out)?;
     println!(
         "stability chart: {} eta*delta values x {} delays in {:.2} s -> {}/{{stability.csv, chart.json, chart.png, chart.svg}}",
         spec.eta_delta.len(),

@@ -14,7 +14,7 @@
 //! - [`dsubdivision`]: an independent check for the oscillator: the D-subdivision curves of its
 //!   characteristic equation lambda^2 + eta*delta*lambda + delta = b e^(-lambda tau), solved to machine
 //!   precision, and the closed form of the undamped case.
-//! - [`chart`]: stability charts in the (tau/T1, b) plane, T1 = 2 pi / sqrt(delta), and their files.
+//! - [`chart`]: stability charts in the (tau/T1, b) plane, T1 = 2 pi / sqrt(delta), as data.
 //!
 //! ## Example
 //!

@@ -80,7 +80,7 @@ pub fn reproduce(
         Figure::Fig8 => {
             let spec = crate::delay::chart::ChartSpec::default();
             let chart = crate::delay::chart::Chart::compute(&spec)?;
-            chart.write(out)?;
+            crate::viz::write_stability_chart(&chart, out)?;
             Ok(())
         }
         Figure::Fig4 => {

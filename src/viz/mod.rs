@@ -1,4 +1,4 @@
-//! Pictures of finished runs and sweeps: `swimfsi plot` and `swimfsi animate`.
+//! Pictures of finished runs and sweeps (`swimfsi plot`, `swimfsi animate`) and of the stability chart.
 //!
 //! From a run directory (see [`crate::run`] and [`crate::io::snapshot`]), [`plot_run`] draws, each as PNG
 //! and SVG into `DIR/plots/`:
@@ -12,11 +12,14 @@
 //!
 //! [`plot_sweep`] draws V-bar against the first swept parameter of a sweep's `results.csv`, one line per
 //! value of the second; [`animate()`] writes a GIF of the swimmer and its wake from the snapshots.
+//! [`stability`] writes the stability chart of the reduced delayed oscillator (`swimfsi stability`).
 
 mod animate;
 pub mod scene;
+pub mod stability;
 
 pub use animate::{AnimateOptions, animate};
+pub use stability::{stability_chart, write_stability_chart};
 
 use crate::Case;
 use crate::analysis::{BodyFrame, Spectrum};
@@ -54,6 +57,9 @@ pub enum VizError {
     /// Drawing or writing a picture failed.
     #[error(transparent)]
     Plot(#[from] PlotError),
+    /// Writing a result file failed.
+    #[error(transparent)]
+    Output(#[from] crate::io::OutputError),
     /// Drawing failed (scene or animation).
     #[error("drawing {path} failed: {message}")]
     Draw { path: PathBuf, message: String },
