@@ -139,6 +139,24 @@ pub fn heave_response(tail_y: &[f64], amplitude: f64, frequency: f64, dt: f64) -
     }
 }
 
+/// Least-squares fit of y ~ a sin(w t) + c cos(w t) + d + e (t - t_0) to samples `y` at times `t` (s),
+/// angular frequency `w` (rad/s): the trend absorbs a slow drift such as a starting vortex's decay. Returns
+/// (a, c), NaN when the samples do not determine them (fewer than four distinct times).
+pub fn fit_harmonic(t: &[f64], y: &[f64], w: f64) -> (f64, f64) {
+    use nalgebra::{Matrix4, Vector4};
+    let mut m = Matrix4::zeros();
+    let mut r = Vector4::zeros();
+    for (&ti, &yi) in t.iter().zip(y) {
+        let phi = Vector4::new((w * ti).sin(), (w * ti).cos(), 1.0, ti - t[0]);
+        m += phi * phi.transpose();
+        r += phi * yi;
+    }
+    match m.lu().solve(&r) {
+        Some(c) => (c[0], c[1]),
+        None => (f64::NAN, f64::NAN),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
