@@ -159,7 +159,8 @@ pub fn main() -> ExitCode {
             quick,
             jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())),
             Some(progress::PointProgress::shared()),
-        ),
+        )
+        .map(|table| print!("{table}")),
         Command::Run {
             case,
             out,

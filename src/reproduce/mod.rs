@@ -1,6 +1,9 @@
-//! `swimfsi reproduce FIGURE`: the paper's tables and figures from presets (MODEL.md §6), each writing its
+//! `swimfsi reproduce FIGURE`: the paper's tables and figures from presets, each writing its
 //! data and its picture. Full presets use the paper's resolution and 2^14-step windows; `--quick` variants use
 //! coarse grids and short runs.
+//!
+//! Part of the application (feature `cli`), not of the library: every item ends in a picture, and its data
+//! are the library's sweeps, natural frequencies and stability chart put together for one figure.
 
 use crate::Case;
 use crate::coupling::fluid_loaded_frequencies;
@@ -66,14 +69,15 @@ fn run_preset(
     Ok(sweep)
 }
 
-/// Reproduces `figure` into `out` with `jobs` parallel runs.
+/// Reproduces `figure` into `out` with `jobs` parallel runs; returns the text to show (the table of Table 1
+/// and of Fig. 4's peaks, empty for the others).
 pub fn reproduce(
     figure: Figure,
     out: &Path,
     quick: bool,
     jobs: usize,
     progress: Option<Arc<dyn SweepProgress>>,
-) -> anyhow::Result<()> {
+) -> anyhow::Result<String> {
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     match figure {
         Figure::Table1 => table1(out),
@@ -81,7 +85,7 @@ pub fn reproduce(
             let spec = crate::delay::chart::ChartSpec::default();
             let chart = crate::delay::chart::Chart::compute(&spec)?;
             crate::viz::write_stability_chart(&chart, out)?;
-            Ok(())
+            Ok(String::new())
         }
         Figure::Fig4 => {
             let sweep = run_preset(figure, out, quick, jobs, progress)?;
@@ -103,13 +107,13 @@ pub fn reproduce(
                 x_scale,
             };
             plot_sweep_curves(out, &out.join(&name), &format!("{figure:?} (reproduced)"), &curves)?;
-            Ok(())
+            Ok(String::new())
         }
     }
 }
 
-/// Table 1 at the paper's resolution and refined, next to the paper's values.
-fn table1(out: &Path) -> anyhow::Result<()> {
+/// Table 1 at the paper's resolution and refined, next to the paper's values; returns the table.
+fn table1(out: &Path) -> anyhow::Result<String> {
     let paper = [1.071, 3.126, 6.397];
     let mut csv = String::from("elements,f1_hz,f2_hz,f3_hz\npaper,1.071,3.126,6.397\n");
     let mut rows = Vec::new();
@@ -146,8 +150,7 @@ fn table1(out: &Path) -> anyhow::Result<()> {
         chart.hlines.push((paper[k], colours[k]));
     }
     chart.write_png_and_svg(&out.join("table1"))?;
-    println!("{csv}");
-    Ok(())
+    Ok(format!("{csv}\n"))
 }
 
 /// One stiffness of Fig. 4: the rig's computed natural frequencies and the peaks of its scan.
@@ -236,8 +239,9 @@ fn rig_results(out: &Path) -> anyhow::Result<Vec<(f64, f64, f64, f64)>> {
 }
 
 /// Fig. 4 from a finished sweep: per EI the rig's F1, F2 and the scan's peaks (fig4.csv, fig4.json) and the
-/// pictures A_tail/A_head against f / F1 (fig4.png/svg, the paper's axis) and against f (fig4_hz.png/svg).
-fn fig4(sweep: &Sweep, out: &Path) -> anyhow::Result<()> {
+/// pictures A_tail/A_head against f / F1 (fig4.png/svg, the paper's axis) and against f (fig4_hz.png/svg);
+/// returns fig4.csv's text.
+fn fig4(sweep: &Sweep, out: &Path) -> anyhow::Result<String> {
     let rows = rig_results(out)?;
     let mut curves: Vec<RigCurve> = Vec::new();
     let mut stiffnesses: Vec<f64> = sweep
@@ -357,8 +361,7 @@ fn fig4(sweep: &Sweep, out: &Path) -> anyhow::Result<()> {
         chart.hlines.push((1.0, (150, 150, 150)));
         chart.write_png_and_svg(&out.join(stem))?;
     }
-    print!("{csv}");
-    Ok(())
+    Ok(csv)
 }
 
 #[cfg(test)]
