@@ -44,6 +44,7 @@ pub mod actuation;
 pub mod analysis;
 pub mod beam;
 pub mod checkpoint;
+#[cfg(feature = "cli")]
 pub mod cli;
 pub mod config;
 pub mod coupling;
@@ -51,11 +52,14 @@ pub mod delay;
 pub mod fluid;
 pub mod io;
 mod linalg;
+#[cfg(feature = "cli")]
 pub mod plot;
+#[cfg(feature = "cli")]
 pub mod reproduce;
 pub mod run;
 pub mod sim;
 pub mod sweep;
+#[cfg(feature = "cli")]
 pub mod viz;
 pub mod wake;
 
