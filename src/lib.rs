@@ -70,6 +70,7 @@ pub mod actuation;
 pub mod analysis;
 pub mod beam;
 pub mod checkpoint;
+#[cfg(feature = "cli")]
 pub mod cli;
 pub mod config;
 pub mod coupling;
@@ -77,12 +78,15 @@ pub mod delay;
 pub mod fluid;
 pub mod io;
 mod linalg;
+#[cfg(feature = "cli")]
 pub mod plot;
+#[cfg(feature = "cli")]
 pub mod reproduce;
 pub mod run;
 pub mod sim;
 pub mod state;
 pub mod sweep;
+#[cfg(feature = "cli")]
 pub mod viz;
 pub mod wake;
 

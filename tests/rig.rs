@@ -216,7 +216,7 @@ fn rig_amplitude_ratio_peaks_at_the_first_fluid_loaded_frequency() {
             jobs: 2,
             shard: None,
             retry_failed: false,
-            progress: false,
+            progress: None,
         },
     )
     .unwrap();

@@ -1,14 +1,18 @@
 //! `swimfsi reproduce FIGURE`: the paper's tables and figures from presets (Table 1 and the figures of the paper's §3), each writing its
 //! data and its picture. Full presets use the paper's resolution and 2^14-step windows; `--quick` variants use
 //! coarse grids and short runs.
+//!
+//! Part of the application (feature `cli`), not of the library: every item ends in a picture, and its data
+//! are the library's sweeps, natural frequencies and stability chart put together for one figure.
 
 use crate::Case;
 use crate::coupling::fluid_loaded_frequencies;
-use crate::sweep::{Sweep, SweepOptions, run_sweep};
+use crate::sweep::{Sweep, SweepOptions, SweepProgress, run_sweep};
 use crate::viz::{SweepCurves, plot_sweep_curves};
 use anyhow::{Context, bail};
 use std::fmt::Write as _;
 use std::path::Path;
+use std::sync::Arc;
 
 /// The reproducible items.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -45,7 +49,13 @@ fn preset(figure: Figure, quick: bool) -> Option<&'static str> {
 }
 
 /// Runs the sweep preset of a swept figure into `out` and returns the sweep.
-fn run_preset(figure: Figure, out: &Path, quick: bool, jobs: usize, progress: bool) -> anyhow::Result<Sweep> {
+fn run_preset(
+    figure: Figure,
+    out: &Path,
+    quick: bool,
+    jobs: usize,
+    progress: Option<Arc<dyn SweepProgress>>,
+) -> anyhow::Result<Sweep> {
     let text = preset(figure, quick).expect("swept figures have presets");
     let sweep = Sweep::from_toml_str(text, &format!("{figure:?} preset"), None)?;
     let options = SweepOptions {
@@ -59,16 +69,23 @@ fn run_preset(figure: Figure, out: &Path, quick: bool, jobs: usize, progress: bo
     Ok(sweep)
 }
 
-/// Reproduces `figure` into `out` with `jobs` parallel runs.
-pub fn reproduce(figure: Figure, out: &Path, quick: bool, jobs: usize, progress: bool) -> anyhow::Result<()> {
+/// Reproduces `figure` into `out` with `jobs` parallel runs; returns the text to show (the table of Table 1
+/// and of Fig. 4's peaks, empty for the others).
+pub fn reproduce(
+    figure: Figure,
+    out: &Path,
+    quick: bool,
+    jobs: usize,
+    progress: Option<Arc<dyn SweepProgress>>,
+) -> anyhow::Result<String> {
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     match figure {
         Figure::Table1 => table1(out),
         Figure::Fig8 => {
             let spec = crate::delay::chart::ChartSpec::default();
             let chart = crate::delay::chart::Chart::compute(&spec)?;
-            chart.write(out)?;
-            Ok(())
+            crate::viz::write_stability_chart(&chart, out)?;
+            Ok(String::new())
         }
         Figure::Fig4 => {
             let sweep = run_preset(figure, out, quick, jobs, progress)?;
@@ -90,13 +107,13 @@ pub fn reproduce(figure: Figure, out: &Path, quick: bool, jobs: usize, progress:
                 x_scale,
             };
             plot_sweep_curves(out, &out.join(&name), &format!("{figure:?} (reproduced)"), &curves)?;
-            Ok(())
+            Ok(String::new())
         }
     }
 }
 
-/// Table 1 at the paper's resolution and refined, next to the paper's values.
-fn table1(out: &Path) -> anyhow::Result<()> {
+/// Table 1 at the paper's resolution and refined, next to the paper's values; returns the table.
+fn table1(out: &Path) -> anyhow::Result<String> {
     let paper = [1.071, 3.126, 6.397];
     let mut csv = String::from("elements,f1_hz,f2_hz,f3_hz\npaper,1.071,3.126,6.397\n");
     let mut rows = Vec::new();
@@ -133,8 +150,7 @@ fn table1(out: &Path) -> anyhow::Result<()> {
         chart.hlines.push((paper[k], colours[k]));
     }
     chart.write_png_and_svg(&out.join("table1"))?;
-    println!("{csv}");
-    Ok(())
+    Ok(format!("{csv}\n"))
 }
 
 /// One stiffness of Fig. 4: the rig's computed natural frequencies and the peaks of its scan.
@@ -223,8 +239,9 @@ fn rig_results(out: &Path) -> anyhow::Result<Vec<(f64, f64, f64, f64)>> {
 }
 
 /// Fig. 4 from a finished sweep: per EI the rig's F1, F2 and the scan's peaks (fig4.csv, fig4.json) and the
-/// pictures A_tail/A_head against f / F1 (fig4.png/svg, the paper's axis) and against f (fig4_hz.png/svg).
-fn fig4(sweep: &Sweep, out: &Path) -> anyhow::Result<()> {
+/// pictures A_tail/A_head against f / F1 (fig4.png/svg, the paper's axis) and against f (fig4_hz.png/svg);
+/// returns fig4.csv's text.
+fn fig4(sweep: &Sweep, out: &Path) -> anyhow::Result<String> {
     let rows = rig_results(out)?;
     let mut curves: Vec<RigCurve> = Vec::new();
     let mut stiffnesses: Vec<f64> = sweep
@@ -344,8 +361,7 @@ fn fig4(sweep: &Sweep, out: &Path) -> anyhow::Result<()> {
         chart.hlines.push((1.0, (150, 150, 150)));
         chart.write_png_and_svg(&out.join(stem))?;
     }
-    print!("{csv}");
-    Ok(())
+    Ok(csv)
 }
 
 #[cfg(test)]

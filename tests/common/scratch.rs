@@ -17,6 +17,6 @@ pub fn run_options(out: &Path) -> RunOptions {
     RunOptions {
         out: out.to_path_buf(),
         force: false,
-        progress: false,
+        progress: None,
     }
 }
