@@ -22,8 +22,15 @@ impl WakeVelocity for Unfocused {
     fn add_velocity(&self, x: &[f64], y: &[f64], u: &mut [f64], v: &mut [f64]) {
         self.0.add_velocity(x, y, u, v)
     }
+    fn add_velocity_skipping(&self, x: &[f64], y: &[f64], skip: &[bool], u: &mut [f64], v: &mut [f64]) {
+        self.0.add_velocity_skipping(x, y, skip, u, v)
+    }
     fn add_self_velocity(&self, sources: &Particles, u: &mut [f64], v: &mut [f64]) {
         self.0.add_self_velocity(sources, u, v)
+    }
+    // Without these forwards the trait's defaults would take the fast sum's per-target walk for the wake itself.
+    fn add_self_velocity_skipping(&self, sources: &Particles, skip: &[bool], u: &mut [f64], v: &mut [f64]) {
+        self.0.add_self_velocity_skipping(sources, skip, u, v)
     }
 }
 
