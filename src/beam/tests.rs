@@ -1,6 +1,8 @@
 //! Unit tests that need the private residual: consistency of the tangent, quadratic Newton convergence.
 
 use super::*;
+use crate::linalg as lu;
+use assembly::{Dyn, Eval};
 
 fn params(elements: usize, ea: f64, eta: f64) -> BeamParams {
     BeamParams {
