@@ -253,19 +253,46 @@ impl Simulation {
         &self.kappa
     }
 
-    /// Advances one time step: actuate, couple fluid and beam until they agree, accept (the fluid sheds and
-    /// convects its wake), record the shape for the actuator's history.
+    /// Advances one time step, the paper's algorithm (Gross, Roux & Argentina 2019, §2) in its order:
+    /// 1. actuate: the actuator's moment and prescribed head at the new time, from the committed shape;
+    /// 2. couple: structure and body fluid iterated until their accelerations agree (trial states);
+    /// 3. settle the wake near the body: crossings mirrored back, particles on a panel marked for
+    ///    absorption, and a remaining crossing refused (`wake.*`, `health.wake_crossing`);
+    /// 4. accept: the beam commits; the fluid commits, shedding and convecting its wake, binding the
+    ///    absorbed particles and managing the far wake ([`PanelMethod::commit`]);
+    /// 5. record: the step counts, the committed state is checked, the actuator records the shape.
     pub fn step(&mut self) -> Result<Observation, SimError> {
-        let dt = self.case.numerics.dt;
         let next = self.step + 1;
-        let t_new = next as f64 * dt;
+        let t_new = next as f64 * self.case.numerics.dt;
+        let head = self.actuate(next, t_new);
+        let iterations = self.couple(next, t_new, head)?;
+        self.settle_wake_near_body(next)?;
+        self.beam.commit();
+        self.fluid.commit();
+        self.record(next, iterations)
+    }
+
+    /// Phase 1: the active moment of step `step` at `t_new` (s) into `self.moment`, from the committed
+    /// shape; returns the prescribed head (x (m), y (m), theta (rad)) if any.
+    fn actuate(&mut self, step: usize, t_new: f64) -> Option<[f64; 3]> {
         self.actuator
-            .active_moment(next, t_new, Shape { x: &self.x, y: &self.y }, &mut self.moment);
-        let head = self.actuator.prescribed_head(t_new);
+            .active_moment(step, t_new, Shape { x: &self.x, y: &self.y }, &mut self.moment);
+        self.actuator.prescribed_head(t_new)
+    }
+
+    /// Phase 2: the coupled fluid-structure step of step `step` to `t_new` (s); returns its iterations.
+    fn couple(&mut self, step: usize, t_new: f64, head: Option<[f64; 3]>) -> Result<usize, SimError> {
+        let dt = self.case.numerics.dt;
         let report = self
             .coupler
             .step(&mut self.beam, &mut self.fluid, t_new, dt, &self.moment, head)
-            .map_err(|source| SimError::Step { step: next, source })?;
+            .map_err(|source| SimError::Step { step, source })?;
+        Ok(report.iterations)
+    }
+
+    /// Phase 3: the trial wake near the body before it is accepted. The last panel is skipped: the newest
+    /// particles are shed onto it by construction.
+    fn settle_wake_near_body(&mut self, step: usize) -> Result<(), SimError> {
         if self.case.wake.reflect_crossings {
             self.fluid.reflect_crossings(1);
         }
@@ -274,7 +301,7 @@ impl Simulation {
             && let Some(c) = self.fluid.wake_crossing(1)
         {
             return Err(SimError::WakeCrossed {
-                step: next,
+                step,
                 t: c.t,
                 particle: c.particle,
                 panel: c.panel,
@@ -282,13 +309,17 @@ impl Simulation {
                 to: c.to,
             });
         }
-        self.beam.commit();
-        self.fluid.commit();
-        self.step = next;
-        self.last_iterations = report.iterations;
+        Ok(())
+    }
+
+    /// Phase 5: step `step` is taken with `iterations` coupling iterations; the committed state is checked
+    /// and the actuator records its shape. Returns the step's observation.
+    fn record(&mut self, step: usize, iterations: usize) -> Result<Observation, SimError> {
+        self.step = step;
+        self.last_iterations = iterations;
         self.refresh_nodes();
         self.check_health()?;
-        self.actuator.commit(next, Shape { x: &self.x, y: &self.y });
+        self.actuator.commit(step, Shape { x: &self.x, y: &self.y });
         Ok(self.observe())
     }
 

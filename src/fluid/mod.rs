@@ -451,6 +451,13 @@ impl PanelMethod {
         };
         self.wake.accept(tr.shed, body, &tr.gamma[..n]);
         self.bind_absorbed();
+        self.advance_history(t_new, dt);
+    }
+
+    /// The commit's last phase: the solved step (the trial's strengths, body and shed particle, the step
+    /// `dt` (s) to `t_new` (s)) becomes the committed state and the history of the next step's dmu/dt.
+    fn advance_history(&mut self, t_new: f64, dt: f64) {
+        let n = self.n;
         let (c, tr) = (&mut self.committed, &self.trial);
         c.mu2.copy_from_slice(&c.mu1);
         c.mu1.copy_from_slice(&tr.mu);
