@@ -14,7 +14,7 @@
 //! the plain partitioned loop, which diverges when the added mass exceeds the body's.
 
 use crate::analysis::BodyFrame;
-use crate::beam::{AddedMass, Beam, BeamError, StepLoads, Support};
+use crate::beam::{AddedMass, Beam, BeamError, BeamState, StepLoads, Support};
 use crate::fluid::{AddedMass as AddedMassSolver, BodyKinematics, FluidError, PanelMethod, added_mass};
 use crate::state::{StateMismatch, copy_exact};
 use nalgebra::DMatrix;
@@ -75,6 +75,56 @@ impl FrictionDrag {
     }
 }
 
+/// The body's nodes 0..=N (node 0 the head) as the fluid, the coupling and the actuator see them, struct of
+/// arrays: positions (m) and velocities (m/s) unpacked from the beam's 3-DOF layout (x_i, y_i, theta_i at
+/// 3i..3i+2) by [`Body::fill_from`], the one place that does it. One buffer serves a whole step: between
+/// steps it holds the beam's committed state, within [`Coupler::step`] each iteration's trial.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Body {
+    /// x positions (m).
+    pub x: Vec<f64>,
+    /// y positions (m).
+    pub y: Vec<f64>,
+    /// x velocities (m/s).
+    pub u: Vec<f64>,
+    /// y velocities (m/s).
+    pub v: Vec<f64>,
+}
+
+impl Body {
+    /// A buffer for a body of `nodes` nodes, all at rest at the origin until filled.
+    pub fn with_nodes(nodes: usize) -> Self {
+        let z = || vec![0.0; nodes];
+        Body {
+            x: z(),
+            y: z(),
+            u: z(),
+            v: z(),
+        }
+    }
+
+    /// The node positions and velocities of the beam state `state` (its rotations and accelerations are
+    /// not the body's shape and are left out).
+    pub fn fill_from(&mut self, state: &BeamState) {
+        for i in 0..self.x.len() {
+            self.x[i] = state.q[3 * i];
+            self.y[i] = state.q[3 * i + 1];
+            self.u[i] = state.v[3 * i];
+            self.v[i] = state.v[3 * i + 1];
+        }
+    }
+
+    /// The buffer as the fluid takes it.
+    pub fn kinematics(&self) -> BodyKinematics<'_> {
+        BodyKinematics {
+            x: &self.x,
+            y: &self.y,
+            u: &self.u,
+            v: &self.v,
+        }
+    }
+}
+
 /// Scratch memory of the coupled step, allocated once.
 pub struct Coupler {
     params: CouplingParams,
@@ -87,10 +137,6 @@ pub struct Coupler {
     fluid_fy: Vec<f64>,
     fx: Vec<f64>,
     fy: Vec<f64>,
-    u: Vec<f64>,
-    v: Vec<f64>,
-    x: Vec<f64>,
-    y: Vec<f64>,
     /// Coupled steps taken, for the fluid's time-derivative weight.
     steps_taken: usize,
 }
@@ -130,21 +176,20 @@ impl Coupler {
             fluid_fy: z(),
             fx: z(),
             fy: z(),
-            u: z(),
-            v: z(),
-            x: z(),
-            y: z(),
             steps_taken: 0,
         }
     }
 
     /// Advances beam and fluid together from the committed time to `t_new` (s), with the active moment
-    /// `moment` (N m, nodal) and a prescribed head if any. Leaves both with converged trial states; the caller
-    /// commits them.
+    /// `moment` (N m, nodal) and a prescribed head if any. `body` holds the beam's committed nodes on entry
+    /// and each iteration's trial after it: on success the converged trial, which the beam's commit makes
+    /// its committed state. Leaves beam and fluid with converged trial states; the caller commits them.
+    #[allow(clippy::too_many_arguments)]
     pub fn step(
         &mut self,
         beam: &mut Beam,
         fluid: &mut PanelMethod,
+        body: &mut Body,
         t_new: f64,
         dt: f64,
         moment: &[f64],
@@ -152,7 +197,7 @@ impl Coupler {
     ) -> Result<CoupledStep, CouplingError> {
         let n = beam.nodes();
         if self.params.use_added_mass {
-            self.added_mass_of_committed_shape(beam)?;
+            self.added_mass_of_committed_shape(body)?;
             // The discrete loads see a_{n+1} only through v_{n+1} = v* + gamma dt a_{n+1} inside the backward
             // difference of the potential jump, whose weight on the new value is c0 = 1/dt on the fluid's first
             // step and 3/(2 dt) after (BDF2, constant dt). The operator the iteration needs is thus
@@ -172,18 +217,15 @@ impl Coupler {
         let mut report = CoupledStep::default();
         loop {
             report.iterations += 1;
-            self.add_drag(beam);
+            self.add_drag(body);
             let loads = self.loads(moment, head);
             let s = beam.solve_step(dt, &loads)?;
             report.newton_iterations += s.newton_iterations;
 
             let trial = beam.trial();
+            body.fill_from(trial);
             let (mut change, mut size) = (0.0f64, 0.0f64);
             for i in 0..n {
-                self.x[i] = trial.q[3 * i];
-                self.y[i] = trial.q[3 * i + 1];
-                self.u[i] = trial.v[3 * i];
-                self.v[i] = trial.v[3 * i + 1];
                 for d in 0..2 {
                     let new = trial.a[3 * i + d];
                     change = change.max((new - self.reference[2 * i + d]).abs());
@@ -191,16 +233,7 @@ impl Coupler {
                     self.reference[2 * i + d] = new;
                 }
             }
-            let loads = fluid.solve(
-                t_new,
-                dt,
-                &BodyKinematics {
-                    x: &self.x,
-                    y: &self.y,
-                    u: &self.u,
-                    v: &self.v,
-                },
-            )?;
+            let loads = fluid.solve(t_new, dt, &body.kinematics())?;
             self.fx.copy_from_slice(&loads.fx);
             self.fy.copy_from_slice(&loads.fy);
             self.fluid_fx.copy_from_slice(&loads.fx);
@@ -224,15 +257,11 @@ impl Coupler {
         }
     }
 
-    /// The added mass (body alone) of the beam's committed shape, into `self.added_mass`.
-    fn added_mass_of_committed_shape(&mut self, beam: &Beam) -> Result<(), CouplingError> {
-        let q = &beam.state().q;
-        for i in 0..beam.nodes() {
-            self.x[i] = q[3 * i];
-            self.y[i] = q[3 * i + 1];
-        }
+    /// The added mass (body alone) of the committed shape `body` holds at the start of a step, into
+    /// `self.added_mass`.
+    fn added_mass_of_committed_shape(&mut self, body: &Body) -> Result<(), CouplingError> {
         self.added_mass_solver
-            .compute(&self.x, &self.y, self.params.density, &mut self.added_mass)?;
+            .compute(&body.x, &body.y, self.params.density, &mut self.added_mass)?;
         Ok(())
     }
 
@@ -253,10 +282,17 @@ impl Coupler {
 
     /// Makes the beam's starting state consistent (rotations in moment balance, accelerations from the loads)
     /// under the active moment `moment` (N m) and the added mass of the starting geometry, with no fluid load
-    /// yet: the body starts from a fluid at rest relative to it up to the small initial velocity.
-    pub fn start(&mut self, beam: &mut Beam, moment: &[f64], head: Option<[f64; 3]>) -> Result<(), CouplingError> {
+    /// yet: the body starts from a fluid at rest relative to it up to the small initial velocity. `body`
+    /// holds the beam's committed nodes (the consistent start moves none of them).
+    pub fn start(
+        &mut self,
+        beam: &mut Beam,
+        body: &Body,
+        moment: &[f64],
+        head: Option<[f64; 3]>,
+    ) -> Result<(), CouplingError> {
         if self.params.use_added_mass {
-            self.added_mass_of_committed_shape(beam)?;
+            self.added_mass_of_committed_shape(body)?;
         }
         self.reference.fill(0.0);
         self.fx.fill(0.0);
@@ -283,19 +319,13 @@ impl Coupler {
         Ok(())
     }
 
-    /// Adds the friction drag for the current trial velocities to the fluid forces in `fx`, `fy`.
-    fn add_drag(&mut self, beam: &Beam) {
+    /// Adds the friction drag for the current trial velocities (`body`: the beam's trial, the committed state
+    /// before the first solve of a step) to the fluid forces in `fx`, `fy`.
+    fn add_drag(&mut self, body: &Body) {
         let Some(drag) = self.params.drag else { return };
-        let s = beam.trial();
-        let n = beam.nodes();
-        for i in 0..n {
-            self.x[i] = s.q[3 * i];
-            self.y[i] = s.q[3 * i + 1];
-            self.u[i] = s.v[3 * i];
-            self.v[i] = s.v[3 * i + 1];
-        }
-        let frame = BodyFrame::from_nodes(&self.x, &self.y);
-        let vel = crate::analysis::mean_velocity(&self.u, &self.v);
+        let n = body.x.len();
+        let frame = BodyFrame::from_nodes(&body.x, &body.y);
+        let vel = crate::analysis::mean_velocity(&body.u, &body.v);
         let (u_par, _) = frame.components(vel);
         let total = drag.force(u_par);
         for i in 0..n {

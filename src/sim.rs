@@ -5,7 +5,7 @@ use crate::Case;
 use crate::actuation::{Actuator, ActuatorState, CaseActuator, Shape, SplineCurvature};
 use crate::analysis::{BodyFrame, mean_velocity};
 use crate::beam::{Beam, BeamError, BeamState};
-use crate::coupling::{Coupler, CouplerState, CouplingError, CouplingParams, FrictionDrag};
+use crate::coupling::{Body, Coupler, CouplerState, CouplingError, CouplingParams, FrictionDrag};
 use crate::fluid::{FluidParams, FluidState, PanelMethod};
 
 /// A step that failed, or a state that is not healthy.
@@ -128,10 +128,8 @@ pub struct Simulation {
     spline: SplineCurvature,
     moment: Vec<f64>,
     kappa: Vec<f64>,
-    x: Vec<f64>,
-    y: Vec<f64>,
-    u: Vec<f64>,
-    v: Vec<f64>,
+    /// The body's nodes: the beam's committed state between steps ([`Body`]).
+    body: Body,
     step: usize,
     last_iterations: usize,
     /// Energy bound of a passive body in still fluid (J per unit span), with its initial energy.
@@ -156,33 +154,31 @@ impl Simulation {
             spline: SplineCurvature::new(nodes),
             moment: vec![0.0; nodes],
             kappa: vec![0.0; nodes],
-            x: vec![0.0; nodes],
-            y: vec![0.0; nodes],
-            u: vec![0.0; nodes],
-            v: vec![0.0; nodes],
+            body: Body::with_nodes(nodes),
             beam,
             step: 0,
             last_iterations: 0,
             energy_limit: None,
         };
-        sim.refresh_nodes();
-        sim.actuator = CaseActuator::from_case(case, Shape { x: &sim.x, y: &sim.y });
-        sim.actuator
-            .active_moment(0, 0.0, Shape { x: &sim.x, y: &sim.y }, &mut sim.moment);
+        sim.body.fill_from(sim.beam.state());
+        sim.actuator = CaseActuator::from_case(
+            case,
+            Shape {
+                x: &sim.body.x,
+                y: &sim.body.y,
+            },
+        );
+        let shape = Shape {
+            x: &sim.body.x,
+            y: &sim.body.y,
+        };
+        sim.actuator.active_moment(0, 0.0, shape, &mut sim.moment);
         let head = sim.actuator.prescribed_head(0.0);
         sim.coupler
-            .start(&mut sim.beam, &sim.moment, head)
+            .start(&mut sim.beam, &sim.body, &sim.moment, head)
             .map_err(|source| SimError::Step { step: 0, source })?;
-        sim.refresh_nodes();
-        sim.fluid.start(
-            0.0,
-            &crate::fluid::BodyKinematics {
-                x: &sim.x,
-                y: &sim.y,
-                u: &sim.u,
-                v: &sim.v,
-            },
-        )?;
+        sim.body.fill_from(sim.beam.state());
+        sim.fluid.start(0.0, &sim.body.kinematics())?;
         sim.energy_limit = sim.passive_energy_limit();
         Ok(sim)
     }
@@ -198,11 +194,12 @@ impl Simulation {
         if !passive {
             return None;
         }
-        let n = self.x.len();
+        let b = &self.body;
+        let n = b.x.len();
         let mut m = nalgebra::DMatrix::zeros(2 * n, 2 * n);
-        let fluid = crate::fluid::added_mass(&self.x, &self.y, c.fluid.density, &mut m)
+        let fluid = crate::fluid::added_mass(&b.x, &b.y, c.fluid.density, &mut m)
             .map(|_| {
-                let v = nalgebra::DVector::from_iterator(2 * n, (0..n).flat_map(|i| [self.u[i], self.v[i]]));
+                let v = nalgebra::DVector::from_iterator(2 * n, (0..n).flat_map(|i| [b.u[i], b.v[i]]));
                 0.5 * v.dot(&(&m * &v))
             })
             .unwrap_or(0.0);
@@ -245,7 +242,8 @@ impl Simulation {
 
     /// Node positions (m) and velocities (m/s) of the committed state.
     pub fn nodes(&self) -> (&[f64], &[f64], &[f64], &[f64]) {
-        (&self.x, &self.y, &self.u, &self.v)
+        let b = &self.body;
+        (&b.x, &b.y, &b.u, &b.v)
     }
 
     /// Spline curvature at the nodes (1/m) as of the last [`Simulation::observe`] (every step observes).
@@ -275,19 +273,22 @@ impl Simulation {
     /// Phase 1: the active moment of step `step` at `t_new` (s) into `self.moment`, from the committed
     /// shape; returns the prescribed head (x (m), y (m), theta (rad)) if any.
     fn actuate(&mut self, step: usize, t_new: f64) -> Option<[f64; 3]> {
-        self.actuator
-            .active_moment(step, t_new, Shape { x: &self.x, y: &self.y }, &mut self.moment);
+        let shape = Shape {
+            x: &self.body.x,
+            y: &self.body.y,
+        };
+        self.actuator.active_moment(step, t_new, shape, &mut self.moment);
         self.actuator.prescribed_head(t_new)
     }
 
     /// Phase 2: the coupled fluid-structure step of step `step` to `t_new` (s); returns its iterations.
     fn couple(&mut self, step: usize, t_new: f64, head: Option<[f64; 3]>) -> Result<usize, SimError> {
         let dt = self.case.numerics.dt;
-        let report = self
-            .coupler
-            .step(&mut self.beam, &mut self.fluid, t_new, dt, &self.moment, head)
-            .map_err(|source| SimError::Step { step, source })?;
-        Ok(report.iterations)
+        let (beam, fluid, body) = (&mut self.beam, &mut self.fluid, &mut self.body);
+        match self.coupler.step(beam, fluid, body, t_new, dt, &self.moment, head) {
+            Ok(report) => Ok(report.iterations),
+            Err(source) => Err(self.failed(SimError::Step { step, source })),
+        }
     }
 
     /// Phase 3: the trial wake near the body before it is accepted. The last panel is skipped: the newest
@@ -300,16 +301,24 @@ impl Simulation {
         if self.case.health.wake_crossing
             && let Some(c) = self.fluid.wake_crossing(1)
         {
-            return Err(SimError::WakeCrossed {
+            let crossed = SimError::WakeCrossed {
                 step,
                 t: c.t,
                 particle: c.particle,
                 panel: c.panel,
                 from: c.from,
                 to: c.to,
-            });
+            };
+            return Err(self.failed(crossed));
         }
         Ok(())
+    }
+
+    /// A step that failed before its commit: the body buffer, which holds its last trial, goes back to the
+    /// committed state, so that what is observed of the failure is the last good state.
+    fn failed(&mut self, error: SimError) -> SimError {
+        self.body.fill_from(self.beam.state());
+        error
     }
 
     /// Phase 5: step `step` is taken with `iterations` coupling iterations; the committed state is checked
@@ -317,19 +326,24 @@ impl Simulation {
     fn record(&mut self, step: usize, iterations: usize) -> Result<Observation, SimError> {
         self.step = step;
         self.last_iterations = iterations;
-        self.refresh_nodes();
+        self.body.fill_from(self.beam.state());
         self.check_health()?;
-        self.actuator.commit(step, Shape { x: &self.x, y: &self.y });
+        let shape = Shape {
+            x: &self.body.x,
+            y: &self.body.y,
+        };
+        self.actuator.commit(step, shape);
         Ok(self.observe())
     }
 
     /// The observation of the committed state.
     pub fn observe(&mut self) -> Observation {
-        let frame = BodyFrame::from_nodes(&self.x, &self.y);
-        let (v_par, v_perp) = frame.components(mean_velocity(&self.u, &self.v));
-        let n = self.x.len();
-        let tail = [self.x[n - 1] - frame.centroid[0], self.y[n - 1] - frame.centroid[1]];
-        self.spline.curvature(&self.x, &self.y, &mut self.kappa);
+        let b = &self.body;
+        let frame = BodyFrame::from_nodes(&b.x, &b.y);
+        let (v_par, v_perp) = frame.components(mean_velocity(&b.u, &b.v));
+        let n = b.x.len();
+        let tail = [b.x[n - 1] - frame.centroid[0], b.y[n - 1] - frame.centroid[1]];
+        self.spline.curvature(&b.x, &b.y, &mut self.kappa);
         Observation {
             t: self.time(),
             centroid: frame.centroid,
@@ -342,26 +356,17 @@ impl Simulation {
         }
     }
 
-    fn refresh_nodes(&mut self) {
-        let s = self.beam.state();
-        for i in 0..self.x.len() {
-            self.x[i] = s.q[3 * i];
-            self.y[i] = s.q[3 * i + 1];
-            self.u[i] = s.v[3 * i];
-            self.v[i] = s.v[3 * i + 1];
-        }
-    }
-
     fn check_health(&self) -> Result<(), SimError> {
         let bad = |what| SimError::NonFinite {
             step: self.step,
             t: self.time(),
             what,
         };
-        if !self.x.iter().chain(&self.y).all(|v| v.is_finite()) {
+        let b = &self.body;
+        if !b.x.iter().chain(&b.y).all(|v| v.is_finite()) {
             return Err(bad("a node position"));
         }
-        if !self.u.iter().chain(&self.v).all(|v| v.is_finite()) {
+        if !b.u.iter().chain(&b.v).all(|v| v.is_finite()) {
             return Err(bad("a node velocity"));
         }
         let reference = self.case.structure.length;
@@ -396,8 +401,9 @@ impl Simulation {
 
     /// Length of the polygon through the committed nodes (m).
     pub fn polygon_length(&self) -> f64 {
-        (1..self.x.len())
-            .map(|i| (self.x[i] - self.x[i - 1]).hypot(self.y[i] - self.y[i - 1]))
+        let b = &self.body;
+        (1..b.x.len())
+            .map(|i| (b.x[i] - b.x[i - 1]).hypot(b.y[i] - b.y[i - 1]))
             .sum()
     }
 
@@ -425,7 +431,7 @@ impl Simulation {
         self.coupler.set_state(state.coupler)?;
         self.fluid.set_state(state.fluid)?;
         self.actuator.set_state(state.actuator)?;
-        self.refresh_nodes();
+        self.body.fill_from(self.beam.state());
         Ok(())
     }
 }

@@ -429,8 +429,6 @@ impl PanelMethod {
             LoadModel::Pressure => self.pressure_loads(weights),
         }
         self.finish_loads(t_new, body, bound_circulation)?;
-        self.trial.node_x.copy_from_slice(body.x);
-        self.trial.node_y.copy_from_slice(body.y);
         self.trial.solved = Some((t_new, dt));
         Ok(&self.trial.loads)
     }
@@ -446,8 +444,8 @@ impl PanelMethod {
         let n = self.n;
         let tr = &self.trial;
         let body = BodyNodes {
-            x: &tr.node_x,
-            y: &tr.node_y,
+            x: &tr.loads.x,
+            y: &tr.loads.y,
         };
         self.wake.accept(tr.shed, body, &tr.gamma[..n]);
         self.bind_absorbed();
@@ -462,10 +460,10 @@ impl PanelMethod {
         c.mu2.copy_from_slice(&c.mu1);
         c.mu1.copy_from_slice(&tr.mu);
         c.history = (c.history + 1).min(2);
-        c.trailing_edge = [tr.node_x[n], tr.node_y[n]];
+        c.trailing_edge = [tr.loads.x[n], tr.loads.y[n]];
         c.shed = tr.shed;
-        c.bound_x.copy_from_slice(&tr.node_x);
-        c.bound_y.copy_from_slice(&tr.node_y);
+        c.bound_x.copy_from_slice(&tr.loads.x);
+        c.bound_y.copy_from_slice(&tr.loads.y);
         c.bound_gamma.copy_from_slice(&tr.gamma);
         if self.p.linear_solver == LinearSolver::NewtonInverse {
             c.previous_inverse.clear();
@@ -501,8 +499,8 @@ impl PanelMethod {
             y: &c.bound_y,
         };
         let after = BodyNodes {
-            x: &tr.node_x,
-            y: &tr.node_y,
+            x: &tr.loads.x,
+            y: &tr.loads.y,
         };
         let crossing = self.wake.first_crossing(before, after, skip_tail_panels)?;
         Some(WakeCrossing {
@@ -528,8 +526,8 @@ impl PanelMethod {
             y: &c.bound_y,
         };
         let after = BodyNodes {
-            x: &tr.node_x,
-            y: &tr.node_y,
+            x: &tr.loads.x,
+            y: &tr.loads.y,
         };
         self.wake.reflect_crossings(before, after, skip_tail_panels)
     }
@@ -556,8 +554,8 @@ impl PanelMethod {
         }
         let tr = &self.trial;
         let body = BodyNodes {
-            x: &tr.node_x,
-            y: &tr.node_y,
+            x: &tr.loads.x,
+            y: &tr.loads.y,
         };
         self.wake.mark_absorbed(body, &self.work.len, within, skip_tail_panels)
     }

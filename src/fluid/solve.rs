@@ -20,10 +20,8 @@ pub(super) struct Trial {
     pub(super) gamma: Vec<f64>,
     /// Potential jumps on the panels (m^2/s).
     pub(super) mu: Vec<f64>,
-    /// Node positions of the solved body (m).
-    pub(super) node_x: Vec<f64>,
-    /// See `node_x` (m).
-    pub(super) node_y: Vec<f64>,
+    /// The loads, and in `loads.x`, `loads.y` the node positions of the solved body (m), which the commit
+    /// takes as the bound vortices' (the fluid's own copy of the body: the next step's solves see a new one).
     pub(super) loads: Loads,
     pub(super) stats: SolveStats,
 }
@@ -35,8 +33,6 @@ impl Trial {
             shed: [0.0; 3],
             gamma: vec![0.0; nodes],
             mu: vec![0.0; nodes - 1],
-            node_x: vec![0.0; nodes],
-            node_y: vec![0.0; nodes],
             loads: Loads::with_nodes(nodes),
             stats: SolveStats::default(),
         }
