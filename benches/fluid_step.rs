@@ -82,14 +82,24 @@ fn wake(m: usize) -> Particles {
 }
 
 /// Time of `iters` steps, each `solves` solves (trial bodies 1e-4 s apart in phase) and the commit. The wake
-/// is restored now and then (untimed) so that it stays near its initial size.
-fn timed_steps(fluid: &mut PanelMethod, w: &Particles, iters: u64, n: usize, dt: f64, solves: usize) -> Duration {
+/// is restored now and then (untimed) so that it stays near its initial size. `steps` counts the fluid's
+/// committed steps, the bench's clock (t = steps dt).
+fn timed_steps(
+    fluid: &mut PanelMethod,
+    steps: &mut u64,
+    w: &Particles,
+    iters: u64,
+    n: usize,
+    dt: f64,
+    solves: usize,
+) -> Duration {
     let mut total = Duration::ZERO;
     for i in 0..iters {
         if i % 50 == 0 {
             fluid.set_wake(w);
         }
-        let t = fluid.time() + dt;
+        *steps += 1;
+        let t = *steps as f64 * dt;
         let clock = Instant::now();
         for k in 0..solves {
             let body = Body::at(n, t + 1e-4 * k as f64);
@@ -110,9 +120,9 @@ fn step(c: &mut Criterion) {
         let p = params(LinearSolver::Lu);
         let mut fluid = PanelMethod::new(p, n + 1, m + 10_000, Box::new(DirectSum::new(p.kernel)));
         fluid.start(0.0, &Body::at(n, 0.0).kin()).unwrap();
-        let w = wake(m);
+        let (w, mut steps) = (wake(m), 0);
         group.bench_with_input(BenchmarkId::new("direct_sum", m), &m, |bench, _| {
-            bench.iter_custom(|iters| timed_steps(&mut fluid, &w, iters, n, dt, 1))
+            bench.iter_custom(|iters| timed_steps(&mut fluid, &mut steps, &w, iters, n, dt, 1))
         });
     }
     group.finish();
@@ -132,7 +142,7 @@ fn coupled_step(c: &mut Criterion) {
         };
         let mut fluid = PanelMethod::new(p, n + 1, m + 10_000, evaluator);
         fluid.start(0.0, &Body::at(n, 0.0).kin()).unwrap();
-        let w = wake(m);
+        let (w, mut steps) = (wake(m), 0);
         let name = if focused {
             "fast_sum_focused"
         } else {
@@ -140,7 +150,7 @@ fn coupled_step(c: &mut Criterion) {
         };
         group.bench_with_input(BenchmarkId::new(name, m), &m, |bench, _| {
             // Eight trial bodies a little apart, as the coupling iterations of one step.
-            bench.iter_custom(|iters| timed_steps(&mut fluid, &w, iters, n, dt, 8))
+            bench.iter_custom(|iters| timed_steps(&mut fluid, &mut steps, &w, iters, n, dt, 8))
         });
     }
     group.finish();

@@ -52,7 +52,9 @@ pub const MAGIC: [u8; 8] = *b"SWFSICKP";
 /// the fluid's section holds the far-wake account, the reflection count and the previous shed particle.
 /// 3: the fluid's section also holds the count and circulation of the particles absorbed by the body.
 /// 4: the payload is one postcard encoding of the run's state instead of hand-written tagged sections.
-pub const FORMAT_VERSION: u32 = 4;
+/// 5: the clocks derived from the step count leave the state (the beam's time, the coupler's step count,
+/// the fluid's committed time); the fluid's last step size is `last_dt`.
+pub const FORMAT_VERSION: u32 = 5;
 
 /// Header length (bytes).
 const HEADER: usize = 40;

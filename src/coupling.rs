@@ -137,15 +137,11 @@ pub struct Coupler {
     fluid_fy: Vec<f64>,
     fx: Vec<f64>,
     fy: Vec<f64>,
-    /// Coupled steps taken, for the fluid's time-derivative weight.
-    steps_taken: usize,
 }
 
 /// What the coupler carries from one step to the next ([`crate::state`]): the rest is scratch.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct CouplerState {
-    /// Coupled steps taken, for the fluid's time-derivative weight.
-    pub steps_taken: usize,
     /// Fluid loads of the last fluid solve (N per unit span, nodes 0..=N): the first guess of the next step.
     pub fluid_fx: Vec<f64>,
     /// See `fluid_fx`.
@@ -176,7 +172,6 @@ impl Coupler {
             fluid_fy: z(),
             fx: z(),
             fy: z(),
-            steps_taken: 0,
         }
     }
 
@@ -200,13 +195,12 @@ impl Coupler {
             self.added_mass_of_committed_shape(body)?;
             // The discrete loads see a_{n+1} only through v_{n+1} = v* + gamma dt a_{n+1} inside the backward
             // difference of the potential jump, whose weight on the new value is c0 = 1/dt on the fluid's first
-            // step and 3/(2 dt) after (BDF2, constant dt). The operator the iteration needs is thus
-            // c0 gamma dt M_add: with it the contraction is set by the weaker circulatory terms alone.
+            // step and 3/(2 dt) after (BDF2, constant dt): the fluid knows which
+            // ([`PanelMethod::new_value_weight`]). The operator the iteration needs is thus c0 gamma dt M_add:
+            // with it the contraction is set by the weaker circulatory terms alone.
             let gamma = 0.5 - beam.params().bossak_alpha;
-            let c0_dt = if self.steps_taken == 0 { 1.0 } else { 1.5 };
-            self.added_mass *= c0_dt * gamma;
+            self.added_mass *= fluid.new_value_weight(dt) * gamma;
         }
-        self.steps_taken += 1;
         let a = &beam.state().a;
         for i in 0..n {
             self.reference[2 * i] = a[3 * i];
@@ -305,7 +299,6 @@ impl Coupler {
     /// The state carried from step to step, as plain data.
     pub fn state(&self) -> CouplerState {
         CouplerState {
-            steps_taken: self.steps_taken,
             fluid_fx: self.fluid_fx.clone(),
             fluid_fy: self.fluid_fy.clone(),
         }
@@ -315,7 +308,6 @@ impl Coupler {
     pub fn set_state(&mut self, state: CouplerState) -> Result<(), StateMismatch> {
         copy_exact("coupler.fluid_fx", &mut self.fluid_fx, &state.fluid_fx)?;
         copy_exact("coupler.fluid_fy", &mut self.fluid_fy, &state.fluid_fy)?;
-        self.steps_taken = state.steps_taken;
         Ok(())
     }
 

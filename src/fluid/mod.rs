@@ -394,7 +394,9 @@ impl PanelMethod {
         self.initial_flow(t, body)
     }
 
-    /// Solves the flow for the body state at `t_new` = committed time + `dt` (s) and returns its loads.
+    /// Solves the flow for the body state at `t_new` = committed time + `dt` (s) and returns its loads. The
+    /// fluid keeps no clock: `t_new` comes from the caller's (it labels errors and tells a new step from a
+    /// repeated one), `dt` enters the time derivatives and the convection.
     /// May be repeated within a step (coupling iterations) without changing the committed state.
     ///
     /// The phases: the wake's trial convection to `t_new` (once per step), the panel geometry, the shed
@@ -415,7 +417,7 @@ impl PanelMethod {
         }
         let c = &self.committed;
         let trial_body = BodyNodes { x: body.x, y: body.y };
-        self.wake.convect_trial(c.time, dt, c.step, trial_body);
+        self.wake.convect_trial(t_new, dt, c.last_dt, trial_body);
         self.work.geometry(t_new, body)?;
         let shed_at = self.shed_position(dt, body);
         self.assemble(body, shed_at);
@@ -438,7 +440,7 @@ impl PanelMethod {
     /// the next convection), the body binds the absorbed circulation, and the history advances. Does nothing
     /// when there is no solve to accept.
     pub fn commit(&mut self) {
-        let Some((t_new, dt)) = self.trial.solved.take() else {
+        let Some((_, dt)) = self.trial.solved.take() else {
             return;
         };
         let n = self.n;
@@ -449,12 +451,12 @@ impl PanelMethod {
         };
         self.wake.accept(tr.shed, body, &tr.gamma[..n]);
         self.bind_absorbed();
-        self.advance_history(t_new, dt);
+        self.advance_history(dt);
     }
 
     /// The commit's last phase: the solved step (the trial's strengths, body and shed particle, the step
-    /// `dt` (s) to `t_new` (s)) becomes the committed state and the history of the next step's dmu/dt.
-    fn advance_history(&mut self, t_new: f64, dt: f64) {
+    /// `dt` (s)) becomes the committed state and the history of the next step's dmu/dt.
+    fn advance_history(&mut self, dt: f64) {
         let n = self.n;
         let (c, tr) = (&mut self.committed, &self.trial);
         c.mu2.copy_from_slice(&c.mu1);
@@ -469,8 +471,7 @@ impl PanelMethod {
             c.previous_inverse.clear();
             c.previous_inverse.extend_from_slice(self.work.inv.as_slice());
         }
-        c.time = t_new;
-        c.step = dt;
+        c.last_dt = dt;
     }
 
     /// Replaces the committed wake by `particles` (at most the capacity; the rest is dropped) and evaluates
@@ -584,11 +585,6 @@ impl PanelMethod {
     /// ([`PanelMethod::absorb_near_body`]), and their total circulation (m^2/s).
     pub fn absorbed(&self) -> (usize, f64) {
         self.wake.absorbed()
-    }
-
-    /// Committed time (s).
-    pub fn time(&self) -> f64 {
-        self.committed.time
     }
 
     /// Committed bound vortices at the nodes: positions (m) and circulations (m^2/s), nodes 0..=N. After a

@@ -210,8 +210,7 @@ impl PanelMethod {
         c.bound_x.copy_from_slice(body.x);
         c.bound_y.copy_from_slice(body.y);
         c.history = 1;
-        c.time = t;
-        c.step = 0.0;
+        c.last_dt = 0.0;
         c.trailing_edge = [body.x[n], body.y[n]];
         c.shed = [body.x[n], body.y[n], 0.0];
         c.started = true;
@@ -236,7 +235,7 @@ impl PanelMethod {
             Shedding::QuarterPanel => QUARTER_PANEL_OFFSET * h,
             Shedding::Lattice => {
                 let spacing = px.hypot(py) / h;
-                let first_step = self.wake.first_step_weight(dt, self.committed.step);
+                let first_step = self.wake.first_step_weight(dt, self.committed.last_dt);
                 (0.5 + f * spacing - shedding::lattice_distance(spacing, first_step)) * h
             }
         };
@@ -303,8 +302,8 @@ impl PanelMethod {
     /// for a step `dt` (s): second order once two steps are known, first order on the first step.
     pub(super) fn time_derivative_weights(&self, dt: f64) -> (f64, f64, f64) {
         let c = &self.committed;
-        if c.history >= 2 && c.step > 0.0 {
-            let (h1, h2) = (dt, c.step);
+        if self.second_order() {
+            let (h1, h2) = (dt, c.last_dt);
             (
                 (2.0 * h1 + h2) / (h1 * (h1 + h2)),
                 -(h1 + h2) / (h1 * h2),
@@ -313,5 +312,23 @@ impl PanelMethod {
         } else {
             (1.0 / dt, -1.0 / dt, 0.0)
         }
+    }
+
+    /// The weight of the new value in the next solve's backward difference dmu/dt for a step `dt` (s), times
+    /// dt (dimensionless): 1 on the first step (first order), (2 + r) / (1 + r) after a step of r dt, so 3/2
+    /// at constant dt. The coupling scales the added mass by it ([`crate::coupling`]).
+    pub fn new_value_weight(&self, dt: f64) -> f64 {
+        if self.second_order() {
+            let r = self.committed.last_dt / dt;
+            (2.0 + r) / (1.0 + r)
+        } else {
+            1.0
+        }
+    }
+
+    /// Whether the history holds two solved states and so the backward difference is second order.
+    fn second_order(&self) -> bool {
+        let c = &self.committed;
+        c.history >= 2 && c.last_dt > 0.0
     }
 }

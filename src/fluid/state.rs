@@ -11,10 +11,9 @@ use serde::{Deserialize, Serialize};
 pub struct BodyFlowState {
     /// Whether [`PanelMethod::start`] has set the initial flow.
     pub started: bool,
-    /// Committed time (s).
-    pub time: f64,
-    /// The last committed step (s); 0 after `start`.
-    pub step: f64,
+    /// The last committed step size (s); 0 after `start`. History, not a clock: the variable-step backward
+    /// difference and Adams-Bashforth weights of the next step need it. (The committed time is the caller's.)
+    pub last_dt: f64,
     /// Potential jump on each panel at the committed time (m^2/s), N values ...
     pub mu1: Vec<f64>,
     /// ... and one step before (m^2/s); equal to `mu1` after `start`.
@@ -43,8 +42,7 @@ impl BodyFlowState {
         let n = nodes - 1;
         BodyFlowState {
             started: false,
-            time: 0.0,
-            step: 0.0,
+            last_dt: 0.0,
             mu1: vec![0.0; n],
             mu2: vec![0.0; n],
             history: 0,
@@ -115,8 +113,7 @@ impl PanelMethod {
         self.wake.set_state(&state.wake, body)?;
         let c = &mut self.committed;
         c.started = b.started;
-        c.time = b.time;
-        c.step = b.step;
+        c.last_dt = b.last_dt;
         c.mu1.copy_from_slice(&b.mu1);
         c.mu2.copy_from_slice(&b.mu2);
         c.history = b.history;

@@ -248,7 +248,7 @@ impl Wake {
         }
     }
 
-    /// Begins a trial step from the committed time `t` (s) by `dt` (s), after a committed step of
+    /// Begins a trial step to the new time `t` (s) by `dt` (s), after a committed step of
     /// `previous_dt` (s, 0 before the first): forgets the marks of a previous trial, and, once per new
     /// (t, dt), convects the committed particles to their trial positions and hands these to the evaluator,
     /// focused on the box around `body` (the body at the new time, as first tried).
