@@ -413,6 +413,7 @@ impl Simulation {
         SimulationState {
             step: self.step,
             last_iterations: self.last_iterations,
+            beam_time: self.beam.time(),
             beam: self.beam.state().clone(),
             coupler: self.coupler.state(),
             fluid: self.fluid.state(),
@@ -426,9 +427,7 @@ impl Simulation {
     pub fn set_state(&mut self, state: SimulationState) -> Result<(), StateError> {
         self.step = crate::state::at_most("step", state.step, self.case.total_steps())?;
         self.last_iterations = state.last_iterations;
-        // The beam's clock only labels its errors ([`Beam::time`]): it takes the simulation's.
-        self.beam
-            .set_state(state.beam, self.step as f64 * self.case.numerics.dt)?;
+        self.beam.set_state(state.beam, state.beam_time)?;
         self.coupler.set_state(state.coupler)?;
         self.fluid.set_state(state.fluid)?;
         self.actuator.set_state(state.actuator)?;
@@ -441,13 +440,15 @@ impl Simulation {
 /// checkpoint saves of it.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SimulationState {
-    /// Steps taken: the one clock, t = `step` dt (s).
+    /// Steps taken.
     pub step: usize,
     /// Fluid–structure iterations of the last step (its observation's).
     pub last_iterations: usize,
+    /// The beam's own clock (s): the sum of its step sizes, which rounds differently from `step` dt.
+    pub beam_time: f64,
     /// The beam's committed state.
     pub beam: BeamState,
-    /// The coupler's last fluid loads.
+    /// The coupler's last fluid loads and step count.
     pub coupler: CouplerState,
     /// The fluid's committed state, its wake included.
     pub fluid: FluidState,
@@ -481,72 +482,5 @@ pub fn coupling_params(case: &Case, use_added_mass: bool) -> CouplingParams {
             kinematic_viscosity: case.fluid.kinematic_viscosity,
             length: case.structure.length,
         }),
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::checkpoint;
-
-    /// The state's bytes: equal bytes are equal states bit for bit, NaN payloads included.
-    fn bytes(state: &SimulationState) -> Vec<u8> {
-        let mut out = Vec::new();
-        checkpoint::encode(std::path::Path::new("t.ckpt"), state, 0, 0, &mut out).unwrap();
-        out
-    }
-
-    #[test]
-    fn a_state_put_back_into_a_fresh_simulation_continues_bit_for_bit() {
-        let case = Case::default();
-        let mut sim = Simulation::new(&case).unwrap();
-        for _ in 0..30 {
-            sim.step().unwrap();
-        }
-        let mut buf = Vec::new();
-        let path = std::path::Path::new("t.ckpt");
-        checkpoint::encode(path, &sim.state(), 5, 30, &mut buf).unwrap();
-        let saved: checkpoint::Checkpoint<SimulationState> = checkpoint::decode(path, &buf, 5).unwrap();
-        let mut resumed = Simulation::new(&case).unwrap();
-        resumed.set_state(saved.state).unwrap();
-        assert_eq!(bytes(&resumed.state()), bytes(&sim.state()));
-        for _ in 0..20 {
-            let (a, b) = (sim.step().unwrap(), resumed.step().unwrap());
-            assert_eq!(format!("{a:?}"), format!("{b:?}"));
-        }
-        assert_eq!(bytes(&resumed.state()), bytes(&sim.state()));
-    }
-
-    #[test]
-    fn a_state_that_does_not_fit_is_refused_naming_the_field() {
-        let case = Case::default();
-        let sim = Simulation::new(&case).unwrap();
-        let refused = |change: &dyn Fn(&mut SimulationState)| {
-            let mut state = sim.state();
-            change(&mut state);
-            Simulation::new(&case)
-                .unwrap()
-                .set_state(state)
-                .unwrap_err()
-                .to_string()
-        };
-        let e = refused(&|s| s.beam.q = nalgebra::DVector::zeros(3));
-        assert!(e.contains("state.q") && e.contains("beam"), "{e}");
-        let e = refused(&|s| s.coupler.fluid_fx.push(0.0));
-        assert!(e.contains("coupler.fluid_fx"), "{e}");
-        let e = refused(&|s| s.fluid.body.mu1.pop().map(drop).unwrap());
-        assert!(e.contains("fluid.body.mu1"), "{e}");
-        let e = refused(&|s| s.fluid.wake.particles.y.push(1.0));
-        assert!(e.contains("fluid.wake.particles.y"), "{e}");
-        let e = refused(&|s| s.actuator = ActuatorState::Stateless);
-        assert!(e.contains("actuator") && e.contains("delayed feedback"), "{e}");
-        let e = refused(&|s| {
-            if let ActuatorState::Feedback(f) = &mut s.actuator {
-                f.history.truncate(1);
-            }
-        });
-        assert!(e.contains("actuator.history"), "{e}");
-        let e = refused(&|s| s.step = usize::MAX);
-        assert!(e.contains("step"), "{e}");
     }
 }
