@@ -20,10 +20,8 @@ pub(super) struct Trial {
     pub(super) gamma: Vec<f64>,
     /// Potential jumps on the panels (m^2/s).
     pub(super) mu: Vec<f64>,
-    /// Node positions of the solved body (m).
-    pub(super) node_x: Vec<f64>,
-    /// See `node_x` (m).
-    pub(super) node_y: Vec<f64>,
+    /// The loads, and in `loads.x`, `loads.y` the node positions of the solved body (m), which the commit
+    /// takes as the bound vortices' (the fluid's own copy of the body: the next step's solves see a new one).
     pub(super) loads: Loads,
     pub(super) stats: SolveStats,
 }
@@ -35,8 +33,6 @@ impl Trial {
             shed: [0.0; 3],
             gamma: vec![0.0; nodes],
             mu: vec![0.0; nodes - 1],
-            node_x: vec![0.0; nodes],
-            node_y: vec![0.0; nodes],
             loads: Loads::with_nodes(nodes),
             stats: SolveStats::default(),
         }
@@ -214,8 +210,7 @@ impl PanelMethod {
         c.bound_x.copy_from_slice(body.x);
         c.bound_y.copy_from_slice(body.y);
         c.history = 1;
-        c.time = t;
-        c.step = 0.0;
+        c.last_dt = 0.0;
         c.trailing_edge = [body.x[n], body.y[n]];
         c.shed = [body.x[n], body.y[n], 0.0];
         c.started = true;
@@ -240,7 +235,7 @@ impl PanelMethod {
             Shedding::QuarterPanel => QUARTER_PANEL_OFFSET * h,
             Shedding::Lattice => {
                 let spacing = px.hypot(py) / h;
-                let first_step = self.wake.first_step_weight(dt, self.committed.step);
+                let first_step = self.wake.first_step_weight(dt, self.committed.last_dt);
                 (0.5 + f * spacing - shedding::lattice_distance(spacing, first_step)) * h
             }
         };
@@ -307,8 +302,8 @@ impl PanelMethod {
     /// for a step `dt` (s): second order once two steps are known, first order on the first step.
     pub(super) fn time_derivative_weights(&self, dt: f64) -> (f64, f64, f64) {
         let c = &self.committed;
-        if c.history >= 2 && c.step > 0.0 {
-            let (h1, h2) = (dt, c.step);
+        if self.second_order() {
+            let (h1, h2) = (dt, c.last_dt);
             (
                 (2.0 * h1 + h2) / (h1 * (h1 + h2)),
                 -(h1 + h2) / (h1 * h2),
@@ -317,5 +312,23 @@ impl PanelMethod {
         } else {
             (1.0 / dt, -1.0 / dt, 0.0)
         }
+    }
+
+    /// The weight of the new value in the next solve's backward difference dmu/dt for a step `dt` (s), times
+    /// dt (dimensionless): 1 on the first step (first order), (2 + r) / (1 + r) after a step of r dt, so 3/2
+    /// at constant dt. The coupling scales the added mass by it ([`crate::coupling`]).
+    pub fn new_value_weight(&self, dt: f64) -> f64 {
+        if self.second_order() {
+            let r = self.committed.last_dt / dt;
+            (2.0 + r) / (1.0 + r)
+        } else {
+            1.0
+        }
+    }
+
+    /// Whether the history holds two solved states and so the backward difference is second order.
+    fn second_order(&self) -> bool {
+        let c = &self.committed;
+        c.history >= 2 && c.last_dt > 0.0
     }
 }
