@@ -413,7 +413,6 @@ impl Simulation {
         SimulationState {
             step: self.step,
             last_iterations: self.last_iterations,
-            beam_time: self.beam.time(),
             beam: self.beam.state().clone(),
             coupler: self.coupler.state(),
             fluid: self.fluid.state(),
@@ -427,7 +426,7 @@ impl Simulation {
     pub fn set_state(&mut self, state: SimulationState) -> Result<(), StateError> {
         self.step = crate::state::at_most("step", state.step, self.case.total_steps())?;
         self.last_iterations = state.last_iterations;
-        self.beam.set_state(state.beam, state.beam_time)?;
+        self.beam.set_state(state.beam)?;
         self.coupler.set_state(state.coupler)?;
         self.fluid.set_state(state.fluid)?;
         self.actuator.set_state(state.actuator)?;
@@ -444,8 +443,6 @@ pub struct SimulationState {
     pub step: usize,
     /// Fluid–structure iterations of the last step (its observation's).
     pub last_iterations: usize,
-    /// The beam's own clock (s): the sum of its step sizes, which rounds differently from `step` dt.
-    pub beam_time: f64,
     /// The beam's committed state.
     pub beam: BeamState,
     /// The coupler's last fluid loads and step count.

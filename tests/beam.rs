@@ -485,7 +485,6 @@ fn bossak_converges_at_order_two_in_dt() {
             beam.solve_step(dt, &loads.step()).unwrap();
             beam.commit();
         }
-        assert!((beam.time() - duration).abs() < 1e-9);
         beam.state().q.clone()
     };
     let dts = [0.004, 0.002, 0.001];
@@ -523,7 +522,8 @@ fn added_mass_enters_at_full_weight() {
     let mut beam = Beam::new(p.clone(), initial).unwrap();
     let reference = vec![0.0; 2 * n];
     let dt = 0.01;
-    for _ in 0..10 {
+    let steps = 10;
+    for _ in 0..steps {
         let mut step = loads.step();
         step.added_mass = Some(AddedMass {
             matrix: &extra,
@@ -532,7 +532,7 @@ fn added_mass_enters_at_full_weight() {
         beam.solve_step(dt, &step).unwrap();
         beam.commit();
     }
-    let t = beam.time();
+    let t = steps as f64 * dt;
     let st = beam.state();
     for i in 0..n {
         let x0 = i as f64 * p.element_length();

@@ -85,11 +85,11 @@ pub const DEFAULT_ROTARY_INERTIA: f64 = 1.0 / 420.0;
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum BeamError {
     /// Newton iterations on a step did not reach the tolerance.
-    #[error("structural Newton did not converge at t = {t} s: residual {residual:e} after {iterations} iterations")]
-    NewtonNotConverged { t: f64, iterations: usize, residual: f64 },
+    #[error("structural Newton did not converge: residual {residual:e} after {iterations} iterations")]
+    NewtonNotConverged { iterations: usize, residual: f64 },
     /// The Newton matrix is singular (e.g. a static solve of an unconstrained beam).
-    #[error("singular structural matrix at t = {t} s (pivot at DOF {dof})")]
-    SingularMatrix { t: f64, dof: usize },
+    #[error("singular structural matrix (pivot at DOF {dof})")]
+    SingularMatrix { dof: usize },
     /// A load or state array has the wrong length.
     #[error("{what} has length {got}, expected {expected}")]
     WrongLength {
@@ -143,7 +143,6 @@ struct Workspace {
 ///     assert!(report.residual <= case.numerics.newton_tolerance * 1e3);
 ///     beam.commit();
 /// }
-/// assert!((beam.time() - 10.0 * case.numerics.dt).abs() < 1e-12);
 /// # Ok::<(), swimfsi::beam::BeamError>(())
 /// ```
 #[derive(Debug, Clone)]
@@ -151,7 +150,6 @@ pub struct Beam {
     params: BeamParams,
     props: ElementProps,
     mass: DVector<f64>,
-    time: f64,
     state: BeamState,
     trial: BeamState,
     /// The step size of the current trial, if it is a solve from the committed state.
@@ -182,7 +180,6 @@ impl Beam {
         Ok(Beam {
             props: params.element_props(),
             mass: params.lumped_mass(),
-            time: 0.0,
             trial: initial.clone(),
             state: initial,
             trial_dt: None,
@@ -218,7 +215,7 @@ impl Beam {
         self.params.nodes()
     }
 
-    /// The committed state at [`Beam::time`].
+    /// The committed state (the beam keeps no clock: its time is the simulation's, step k at t = k dt).
     pub fn state(&self) -> &BeamState {
         &self.state
     }
@@ -228,32 +225,25 @@ impl Beam {
         &self.trial
     }
 
-    /// Time of the committed state (s).
-    pub fn time(&self) -> f64 {
-        self.time
-    }
-
     /// The diagonal lumped mass matrix (see [`BeamParams::lumped_mass`]).
     pub fn mass(&self) -> &DVector<f64> {
         &self.mass
     }
 
-    /// Replaces the committed state (and the trial) and sets the time (s).
-    pub fn set_state(&mut self, state: BeamState, time: f64) -> Result<(), BeamError> {
+    /// Replaces the committed state (and the trial).
+    pub fn set_state(&mut self, state: BeamState) -> Result<(), BeamError> {
         check_lengths(&state, 3 * self.nodes(), ["state.q", "state.v", "state.a"])?;
         self.trial.clone_from(&state);
         self.state = state;
-        self.time = time;
         self.trial_dt = None;
         self.ws.delta.fill(0.0);
         Ok(())
     }
 
-    /// The trial becomes the committed state, at time + dt of the last solve.
+    /// The trial becomes the committed state.
     pub fn commit(&mut self) {
-        if let Some(dt) = self.trial_dt.take() {
-            self.time += dt;
-        }
+        // The next step starts from the committed state, not warm from this trial.
+        self.trial_dt = None;
         self.state.q.copy_from(&self.trial.q);
         self.state.v.copy_from(&self.trial.v);
         self.state.a.copy_from(&self.trial.a);

@@ -92,7 +92,7 @@ pub fn modal_analysis_supported(
         let ktt = DMatrix::from_fn(ntr, ntr, |i, j| k[(trans[i].1, trans[j].1)]);
         let ktr = DMatrix::from_fn(ntr, nr, |i, j| k[(trans[i].1, rots[j])]);
         let krr = DMatrix::from_fn(nr, nr, |i, j| k[(rots[i], rots[j])]);
-        let chol = krr.cholesky().ok_or(BeamError::SingularMatrix { t: 0.0, dof: 2 })?;
+        let chol = krr.cholesky().ok_or(BeamError::SingularMatrix { dof: 2 })?;
         // phi_r = -K_rr^-1 K_rt phi_t
         let g = -chol.solve(&ktr.transpose());
         let ks = &ktt + &ktr * &g;
@@ -118,15 +118,15 @@ pub fn modal_analysis_supported(
     };
     let ks = 0.5 * (&kr + kr.transpose());
     let ms = 0.5 * (&mr + mr.transpose());
-    let chol = ms.cholesky().ok_or(BeamError::SingularMatrix { t: 0.0, dof: 0 })?;
+    let chol = ms.cholesky().ok_or(BeamError::SingularMatrix { dof: 0 })?;
     let l = chol.l();
     // A = L^-1 K L^-T
     let linv_k = l
         .solve_lower_triangular(&ks)
-        .ok_or(BeamError::SingularMatrix { t: 0.0, dof: 0 })?;
+        .ok_or(BeamError::SingularMatrix { dof: 0 })?;
     let a = l
         .solve_lower_triangular(&linv_k.transpose())
-        .ok_or(BeamError::SingularMatrix { t: 0.0, dof: 0 })?;
+        .ok_or(BeamError::SingularMatrix { dof: 0 })?;
     let a = 0.5 * (&a + a.transpose());
     let eig = SymmetricEigen::new(a);
     let mut order: Vec<usize> = (0..eig.eigenvalues.len()).collect();
@@ -145,7 +145,7 @@ pub fn modal_analysis_supported(
         let y = eig.eigenvectors.column(idx).into_owned();
         let phi_r = lt
             .solve_upper_triangular(&y)
-            .ok_or(BeamError::SingularMatrix { t: 0.0, dof: 0 })?;
+            .ok_or(BeamError::SingularMatrix { dof: 0 })?;
         let mut shape = DVector::zeros(3 * nn);
         match &recover {
             Some(g) => {

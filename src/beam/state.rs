@@ -7,11 +7,10 @@ use nalgebra::DVector;
 /// Positions, velocities and accelerations of all DOFs, 3(N+1) each in the order (x_i, y_i, theta_i).
 ///
 /// Plain data ([`crate::state`]): between steps the trial equals the committed state and the workspace holds
-/// nothing, so [`Beam::state`] and [`Beam::time`] are all a restart needs ([`Beam::set_state`] puts them back).
+/// nothing, so [`Beam::state`] is all a restart needs ([`Beam::set_state`] puts them back).
 /// Serialised as three arrays of f64.
 ///
 /// [`Beam::state`]: super::Beam::state
-/// [`Beam::time`]: super::Beam::time
 /// [`Beam::set_state`]: super::Beam::set_state
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct BeamState {

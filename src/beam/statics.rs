@@ -28,7 +28,7 @@ impl Beam {
                 dynamic: None,
                 load_factor: k as f64 / inc as f64,
             };
-            let r = match self.newton(&eval, self.time) {
+            let r = match self.newton(&eval) {
                 Ok(r) => r,
                 Err(e) => {
                     self.reset_trial();
@@ -61,7 +61,6 @@ impl Beam {
     /// Newton on the rotational DOFs alone (translations held) for the static moment balance.
     fn relax_rotations(&mut self, loads: &StepLoads) -> Result<(), BeamError> {
         let nn = self.nodes();
-        let t = self.time;
         self.ws.delta.fill(0.0);
         self.trial.clone_from(&self.state);
         self.trial.v.fill(0.0);
@@ -87,7 +86,6 @@ impl Beam {
             }
             if it >= max_it || !res.is_finite() {
                 return Err(BeamError::NewtonNotConverged {
-                    t,
                     iterations: it,
                     residual: res,
                 });
@@ -100,7 +98,7 @@ impl Beam {
                     self.ws.r[i] = 0.0;
                 }
             }
-            lu::factor(&mut self.ws.k, &mut self.ws.piv).map_err(|dof| BeamError::SingularMatrix { t, dof })?;
+            lu::factor(&mut self.ws.k, &mut self.ws.piv).map_err(|dof| BeamError::SingularMatrix { dof })?;
             lu::solve(&self.ws.k, &self.ws.piv, &mut self.ws.r);
             self.ws.delta -= &self.ws.r;
             self.sync_trial_q();
@@ -166,8 +164,7 @@ impl Beam {
                 self.ws.r[i] = ai;
             }
         }
-        let t = self.time;
-        lu::factor(&mut self.ws.k, &mut self.ws.piv).map_err(|dof| BeamError::SingularMatrix { t, dof })?;
+        lu::factor(&mut self.ws.k, &mut self.ws.piv).map_err(|dof| BeamError::SingularMatrix { dof })?;
         lu::solve(&self.ws.k, &self.ws.piv, &mut self.ws.r);
         self.state.a.copy_from(&self.ws.r);
         self.trial.a.copy_from(&self.ws.r);

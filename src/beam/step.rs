@@ -72,7 +72,7 @@ impl Beam {
             dynamic: Some(d),
             load_factor: 1.0,
         };
-        let result = self.newton(&eval, self.time + dt);
+        let result = self.newton(&eval);
         if result.is_err() {
             // A failed trial is no warm start, and committing it must not advance the beam.
             self.reset_trial();
@@ -91,23 +91,18 @@ impl Beam {
 
     /// Newton on the trial state; `t` only labels errors. In a step, plain Newton first and, if it does not
     /// converge, once more from the same predictor with backtracking.
-    pub(super) fn newton(&mut self, eval: &Eval, t: f64) -> Result<StepReport, BeamError> {
+    pub(super) fn newton(&mut self, eval: &Eval) -> Result<StepReport, BeamError> {
         self.ws.start.copy_from(&self.ws.delta);
-        match self.newton_from(eval, t, false) {
+        match self.newton_from(eval, false) {
             Err(BeamError::NewtonNotConverged { iterations: first, .. }) if eval.dynamic.is_some() => {
                 self.ws.delta.copy_from(&self.ws.start);
                 // Both attempts count: the report is the step's cost.
-                match self.newton_from(eval, t, true) {
+                match self.newton_from(eval, true) {
                     Ok(mut report) => {
                         report.newton_iterations += first;
                         Ok(report)
                     }
-                    Err(BeamError::NewtonNotConverged {
-                        t,
-                        iterations,
-                        residual,
-                    }) => Err(BeamError::NewtonNotConverged {
-                        t,
+                    Err(BeamError::NewtonNotConverged { iterations, residual }) => Err(BeamError::NewtonNotConverged {
                         iterations: iterations + first,
                         residual,
                     }),
@@ -120,7 +115,7 @@ impl Beam {
 
     /// Newton from the increment in ws.delta; with `backtrack`, a correction that raised the residual is
     /// halved until it lowers it, a few times at most.
-    fn newton_from(&mut self, eval: &Eval, t: f64, backtrack: bool) -> Result<StepReport, BeamError> {
+    fn newton_from(&mut self, eval: &Eval, backtrack: bool) -> Result<StepReport, BeamError> {
         let max_it = self.params.newton_max_iterations;
         let tol = self.params.newton_tolerance;
         if let Some(h) = eval.loads.head {
@@ -155,7 +150,6 @@ impl Beam {
             previous = res;
             if !res.is_finite() {
                 return Err(BeamError::NewtonNotConverged {
-                    t,
                     iterations: it,
                     residual: res,
                 });
@@ -172,7 +166,6 @@ impl Beam {
             }
             if it >= max_it {
                 return Err(BeamError::NewtonNotConverged {
-                    t,
                     iterations: it,
                     residual: res,
                 });
@@ -186,7 +179,7 @@ impl Beam {
                     self.ws.r[i] = 0.0;
                 }
             }
-            lu::factor(&mut self.ws.k, &mut self.ws.piv).map_err(|dof| BeamError::SingularMatrix { t, dof })?;
+            lu::factor(&mut self.ws.k, &mut self.ws.piv).map_err(|dof| BeamError::SingularMatrix { dof })?;
             lu::solve(&self.ws.k, &self.ws.piv, &mut self.ws.r);
             self.ws.delta -= &self.ws.r;
             self.ws.step.copy_from(&self.ws.r);

@@ -344,5 +344,4 @@ fn failed_step_resets_the_trial() {
     assert_eq!(beam.trial(), &before);
     beam.commit();
     assert_eq!(beam.state(), &before);
-    assert_eq!(beam.time(), 0.0);
 }
