@@ -56,15 +56,19 @@
 //!   convect the wake, manage the far wake.
 //! - [`analysis`] (§2, the velocities of Fig. 2; §3): the body frame, V_par and V_perp, window statistics by
 //!   FFT (V-bar, beat frequency, tail amplitude, the rig's amplitude ratio).
-//! - [`reproduce`] and [`sweep`] (§3): the presets of the paper's figures (Fig. 4 in §3.1, Fig. 5 in §3.2,
+//! - `reproduce` (feature `cli`) and [`sweep`] (§3): the presets of the paper's figures (Fig. 4 in §3.1, Fig. 5 in §3.2,
 //!   Figs. 6-7 in §3.3) and the parallel, resumable parameter studies that run them.
 //! - [`delay`] (§3.4, Eq. 8, Fig. 8): linear delay systems, semi-discretization and D-subdivision stability
 //!   charts of the delayed damped oscillator.
 //! - [`config`] (the parameters of §2 and §3): the case file (TOML), its defaults (the paper's swimmer under
 //!   the feedback of Fig. 2) and validation.
-//! - [`state`], [`run`], [`checkpoint`], [`io`], [`viz`], [`plot`] and `cli` (not in the paper): each part's
+//! - [`state`], [`run`], [`checkpoint`], [`io`], and with the feature `cli` `viz`, `plot` and `cli` (not in the paper): each part's
 //!   state as plain data, a whole run with its outputs and checkpoints, files and snapshots, pictures, and
 //!   the `swimfsi` command line.
+//!
+//! The modules form layers, each importing only from the layers before it: `state`, `config`, `analysis`,
+//! `delay` (plain data and mathematics); `beam`, `wake`; `fluid`; `coupling`, `actuation`; `sim`; `io`;
+//! `checkpoint`; `run`; `sweep`; and, with the feature `cli`, `plot`, `viz`, `reproduce`, `cli`.
 
 pub mod actuation;
 pub mod analysis;

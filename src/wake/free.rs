@@ -2,7 +2,7 @@
 //! far-wake manager, the velocity evaluator, and the bookkeeping of particles that meet the body.
 //!
 //! A step of the wake, in the paper's terms (Gross, Roux & Argentina 2019, §2: "the vorticity of the trailing
-//! edge vertex is removed and transferred to the wake", a "particle wake method [that] releases a particle at
+//! edge vertex is removed and transferred to the wake", a "particle wake method \[that\] releases a particle at
 //! each time step"), as the panel method drives it:
 //! 1. [`Wake::convect_trial`]: every committed particle is moved to its position at the new time with the
 //!    velocities already known (explicit, so the positions do not depend on the body's trial state), and the
