@@ -26,6 +26,7 @@ pub(super) struct Dyn {
 impl Beam {
     /// Element DOFs of the trial, translated so node 1 is at the origin (the element is translation
     /// invariant), the chord formed from committed differences plus increment differences.
+    #[inline]
     pub(super) fn element_dofs(q: &DVector<f64>, d: &DVector<f64>, e: usize) -> [f64; 6] {
         let b = 3 * e;
         [
