@@ -445,10 +445,7 @@ impl PanelMethod {
         };
         let n = self.n;
         let tr = &self.trial;
-        let body = BodyNodes {
-            x: &tr.loads.x,
-            y: &tr.loads.y,
-        };
+        let body = tr.solved_nodes();
         self.wake.accept(tr.shed, body, &tr.gamma[..n]);
         self.bind_absorbed();
         self.advance_history(dt);
@@ -480,10 +477,7 @@ impl PanelMethod {
     /// nothing within capacity but costs one full wake evaluation.
     pub fn set_wake(&mut self, particles: &Particles) {
         let c = &self.committed;
-        let body = BodyNodes {
-            x: &c.bound_x,
-            y: &c.bound_y,
-        };
+        let body = c.bound_nodes();
         self.wake.replace(particles, body, &c.bound_gamma);
         self.trial.solved = None;
     }
@@ -494,15 +488,7 @@ impl PanelMethod {
     /// module docs). The test is [`Wake::first_crossing`]'s.
     pub fn wake_crossing(&self, skip_tail_panels: usize) -> Option<WakeCrossing> {
         let (t_new, _) = self.trial.solved?;
-        let (c, tr) = (&self.committed, &self.trial);
-        let before = BodyNodes {
-            x: &c.bound_x,
-            y: &c.bound_y,
-        };
-        let after = BodyNodes {
-            x: &tr.loads.x,
-            y: &tr.loads.y,
-        };
+        let (before, after) = (self.committed.bound_nodes(), self.trial.solved_nodes());
         let crossing = self.wake.first_crossing(before, after, skip_tail_panels)?;
         Some(WakeCrossing {
             t: t_new,
@@ -521,15 +507,7 @@ impl PanelMethod {
         if self.trial.solved.is_none() {
             return 0;
         }
-        let (c, tr) = (&self.committed, &self.trial);
-        let before = BodyNodes {
-            x: &c.bound_x,
-            y: &c.bound_y,
-        };
-        let after = BodyNodes {
-            x: &tr.loads.x,
-            y: &tr.loads.y,
-        };
+        let (before, after) = (self.committed.bound_nodes(), self.trial.solved_nodes());
         self.wake.reflect_crossings(before, after, skip_tail_panels)
     }
 
@@ -554,10 +532,7 @@ impl PanelMethod {
             return 0;
         }
         let tr = &self.trial;
-        let body = BodyNodes {
-            x: &tr.loads.x,
-            y: &tr.loads.y,
-        };
+        let body = tr.solved_nodes();
         self.wake.mark_absorbed(body, &self.work.len, within, skip_tail_panels)
     }
 

@@ -8,6 +8,7 @@ use super::{
 };
 use crate::config::LinearSolver;
 use crate::fluid::linear::{DenseLu, NewtonInverse};
+use crate::wake::BodyNodes;
 use nalgebra::{DMatrix, DVector};
 
 /// The results of the last solve, at its new time: what the commit accepts.
@@ -35,6 +36,14 @@ impl Trial {
             mu: vec![0.0; nodes - 1],
             loads: Loads::with_nodes(nodes),
             stats: SolveStats::default(),
+        }
+    }
+
+    /// The solved body's nodes (m): where the loads act and the step's crossings are tested.
+    pub(super) fn solved_nodes(&self) -> BodyNodes<'_> {
+        BodyNodes {
+            x: &self.loads.x,
+            y: &self.loads.y,
         }
     }
 }

@@ -37,6 +37,14 @@ pub struct BodyFlowState {
 }
 
 impl BodyFlowState {
+    /// The bound vortices' nodes at the committed time (m).
+    pub(super) fn bound_nodes(&self) -> BodyNodes<'_> {
+        BodyNodes {
+            x: &self.bound_x,
+            y: &self.bound_y,
+        }
+    }
+
     /// The state of a body of `nodes` nodes before `start`, with room for the inverse.
     pub(super) fn with_nodes(nodes: usize) -> Self {
         let n = nodes - 1;
@@ -106,11 +114,7 @@ impl PanelMethod {
             .into());
         }
         crate::state::at_most("fluid.body.history", b.history, 2)?;
-        let body = BodyNodes {
-            x: &b.bound_x,
-            y: &b.bound_y,
-        };
-        self.wake.set_state(&state.wake, body)?;
+        self.wake.set_state(&state.wake, b.bound_nodes())?;
         let c = &mut self.committed;
         c.started = b.started;
         c.last_dt = b.last_dt;
