@@ -1,6 +1,8 @@
 //! Analysis of a run: the body frame and swimming velocity (the crate docs' conventions), and window
-//! statistics by FFT (mean forward velocity, dominant frequency, amplitude). Reused by `run` and by sweeps.
+//! statistics by FFT (mean forward velocity, dominant frequency, amplitude). Reused by `run` and by sweeps;
+//! [`compare`] measures how far one run is from another on them.
 
+pub mod compare;
 mod spectrum;
 
 pub use spectrum::{Spectrum, dominant_frequency};

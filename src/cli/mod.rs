@@ -87,15 +87,17 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
-    /// Reproduce a table or figure of the paper from its preset (data and picture).
+    /// Reproduce a table or figure of the paper from its preset (data and picture), or check the wake's
+    /// accuracy against the settings before issue 17 (wake-accuracy).
     Reproduce {
         /// Which one.
         #[arg(value_enum)]
         figure: crate::reproduce::Figure,
-        /// Output directory (a sweep directory for the swept figures: resumable).
+        /// Output directory (a sweep directory for the swept figures, DIR/reference and DIR/default for
+        /// wake-accuracy: resumable).
         #[arg(long)]
         out: PathBuf,
-        /// Coarse grid and short runs.
+        /// Coarse grid and short runs (wake-accuracy: 15 s, the first-mode criteria only).
         #[arg(long)]
         quick: bool,
         /// Parallel runs (default: one per core).

@@ -1,6 +1,7 @@
 //! `swimfsi reproduce FIGURE`: the paper's tables and figures from presets (Table 1 and the figures of the paper's §3), each writing its
 //! data and its picture. Full presets use the paper's resolution and 2^14-step windows; `--quick` variants use
-//! coarse grids and short runs.
+//! coarse grids and short runs. One item is the project's own: `wake-accuracy` measures
+//! the default case against the preset of the wake settings before issue 17.
 //!
 //! Part of the application (feature `cli`), not of the library: every item ends in a picture, and its data
 //! are the library's sweeps, natural frequencies and stability chart put together for one figure.
@@ -13,6 +14,8 @@ use anyhow::{Context, bail};
 use std::fmt::Write as _;
 use std::path::Path;
 use std::sync::Arc;
+
+mod wake_accuracy;
 
 /// The reproducible items.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -31,6 +34,8 @@ pub enum Figure {
     Fig7,
     /// Fig. 8: stability chart of the reduced model.
     Fig8,
+    /// The default case against the preset reference_wake (the wake before issue 17): accuracy.json, .md.
+    WakeAccuracy,
 }
 
 /// The embedded sweep preset of a figure.
@@ -69,8 +74,8 @@ fn run_preset(
     Ok(sweep)
 }
 
-/// Reproduces `figure` into `out` with `jobs` parallel runs; returns the text to show (the table of Table 1
-/// and of Fig. 4's peaks, empty for the others).
+/// Reproduces `figure` into `out` with `jobs` parallel runs; returns the text to show (the table of Table 1,
+/// of Fig. 4's peaks and of the wake accuracy, empty for the others).
 pub fn reproduce(
     figure: Figure,
     out: &Path,
@@ -91,6 +96,7 @@ pub fn reproduce(
             let sweep = run_preset(figure, out, quick, jobs, progress)?;
             fig4(&sweep, out)
         }
+        Figure::WakeAccuracy => wake_accuracy::wake_accuracy(out, quick, jobs, progress),
         _ => {
             run_preset(figure, out, quick, jobs, progress)?;
             let f1 = Case::default().analysis.first_natural_frequency;

@@ -32,7 +32,7 @@ use std::path::{Path, PathBuf};
 
 mod runner;
 
-pub use runner::{PointOutcome, SweepOptions, SweepProgress, collect, run_sweep};
+pub use runner::{PointOutcome, SweepOptions, SweepProgress, collect, run_or_resume, run_sweep};
 
 /// Most points a sweep may have (each is a whole run).
 pub const MAX_POINTS: usize = 100_000;

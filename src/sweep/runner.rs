@@ -5,8 +5,9 @@
 //! `results.csv`, one row per point, rebuilt from the point directories after every run and by `--collect`.
 
 use super::{Point, Sweep};
+use crate::Case;
 use crate::io::{self, OutputError};
-use crate::run::{RunOptions, run_case};
+use crate::run::{RunControl, RunError, RunOptions, RunSummary, resume_run, run_case};
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -137,26 +138,32 @@ fn run_point(out: &Path, p: &Point, keys: &[String]) -> PointOutcome {
         return PointOutcome::Failed(e.to_string());
     }
     let _ = std::fs::remove_file(dir.join("error.txt"));
-    let options = RunOptions {
-        out: dir.clone(),
-        force: true,
-        progress: None,
-    };
-    // A point interrupted mid-run (not failed) continues from its checkpoint; if that is refused, it starts over.
-    let interrupted =
-        !dir.join("failure.json").exists() && !crate::checkpoint::list(&crate::checkpoint::dir_of(&dir)).is_empty();
-    let result = match interrupted {
-        true => crate::run::resume_run(&options, &crate::run::RunControl::default())
-            .or_else(|_| run_case(&p.case, &options)),
-        false => run_case(&p.case, &options),
-    };
-    match result {
+    match run_or_resume(&p.case, &dir) {
         Ok(_) => PointOutcome::Finished,
         Err(e) => {
             let msg = e.to_string();
             let _ = io::write_atomic(&dir.join("error.txt"), msg.as_bytes());
             PointOutcome::Failed(msg)
         }
+    }
+}
+
+/// Runs `case` into `dir`, replacing an earlier attempt's files, or continues it from its checkpoint when an
+/// earlier run of the same case there was interrupted (not failed); if that checkpoint is refused, it starts
+/// over. Reports no progress.
+pub fn run_or_resume(case: &Case, dir: &Path) -> Result<RunSummary, RunError> {
+    let options = RunOptions {
+        out: dir.to_path_buf(),
+        force: true,
+        progress: None,
+    };
+    let same_case = Case::from_file(&dir.join("case.toml")).is_ok_and(|c| c == *case);
+    let interrupted = same_case
+        && !dir.join("failure.json").exists()
+        && !crate::checkpoint::list(&crate::checkpoint::dir_of(dir)).is_empty();
+    match interrupted {
+        true => resume_run(&options, &RunControl::default()).or_else(|_| run_case(case, &options)),
+        false => run_case(case, &options),
     }
 }
 
