@@ -62,13 +62,13 @@ pub enum CompareError {
     /// The two runs are not sampled at the same times.
     #[error(
         "the runs are sampled at different times: the reference from {reference_start_s} s every {reference_dt} s, \
-         the other from {candidate_start_s} s every {candidate_dt} s"
+         the candidate from {candidate_start_s} s every {candidate_dt} s"
     )]
     Sampling {
         /// The reference's first sample time and spacing (s).
         reference_start_s: f64,
         reference_dt: f64,
-        /// The other run's (s).
+        /// The candidate's (s).
         candidate_start_s: f64,
         candidate_dt: f64,
     },
@@ -256,7 +256,7 @@ pub struct Criterion {
     pub unit: &'static str,
     /// The reference run's value; `None` when it has none (no takeover).
     pub reference: Option<f64>,
-    /// The other run's value.
+    /// The candidate run's value (the run measured against the reference).
     pub candidate: Option<f64>,
     /// The measured difference, as `measure` says; `None` when either value is missing.
     pub difference: Option<f64>,
@@ -279,7 +279,7 @@ impl Criterion {
             reference: Some(reference),
             candidate: Some(candidate),
             difference: Some(difference),
-            measure: "(other - reference) / |reference|",
+            measure: "(candidate - reference) / |reference|",
             difference_unit: "",
             allowed,
             passed: difference.abs() <= allowed,
@@ -334,7 +334,7 @@ pub fn compare_runs(
         reference: Some(largest_reference),
         candidate: Some(largest_candidate),
         difference: Some(relative),
-        measure: "max |V_par other - V_par reference| / max |V_par reference|, at the same sample times",
+        measure: "max |V_par candidate - V_par reference| / max |V_par reference|, at the same sample times",
         difference_unit: "",
         allowed: criteria.velocity_tolerance,
         passed: relative <= criteria.velocity_tolerance,
@@ -369,7 +369,7 @@ pub fn compare_runs(
         reference: r,
         candidate: c,
         difference,
-        measure: "other - reference",
+        measure: "candidate - reference",
         difference_unit: "s",
         allowed: late.takeover_tolerance_s,
         passed: match difference {

@@ -214,7 +214,7 @@ fn wake_accuracy_with(
     };
     let json = serde_json::json!({
         "item": "wake-accuracy",
-        "what": "the default case (other) against the preset reference_wake (the default case with the wake settings of main df711b7), on issue 17's accuracy criteria",
+        "what": "the default case (the candidate) against the preset reference_wake (the default case with the wake settings of main df711b7), on issue 17's accuracy criteria",
         "duration_s": plan.duration_s,
         "passed": passed,
         "criteria": criteria,
