@@ -103,7 +103,7 @@ fn load_run(dir: &Path, duration_s: f64) -> anyhow::Result<(SampledRun, serde_js
     let table = Table::read(&path)?;
     let column = |name: &str| -> anyhow::Result<Vec<f64>> { Ok(table.column(table.col(name, &path)?)) };
     let t = column("t_s")?;
-    // A reused longer run: its samples after this item's end.
+    // A reused longer run's samples after the item's end are left out.
     let n = t.partition_point(|&t| t <= duration_s * (1.0 + 1e-12));
     let run = SampledRun::from_columns(&t[..n], &column("v_par_m_s")?[..n], &column("tail_lateral_m")?[..n])
         .with_context(|| format!("{}", path.display()))?;
