@@ -8,8 +8,8 @@ use std::sync::OnceLock;
 use swimfsi::Case;
 use swimfsi::config::KernelKind;
 use swimfsi::wake::{
-    DirectSum, FarWake, FarWakeParams, FastSum, FastSumParams, Kernel, Particles, WakeVelocity, evaluator_from_case,
-    order_for_tolerance, sample,
+    Coarsening, DirectSum, FarWake, FarWakeParams, FastSum, FastSumParams, Kernel, Particles, WakeVelocity,
+    evaluator_from_case, order_for_tolerance, replace_run, sample,
 };
 
 const DELTA: f64 = 0.01;
@@ -514,4 +514,172 @@ fn far_wake_freezing_error_grows_with_time_and_nearness() {
     assert!(e10 > e2, "the error accumulates with time");
     assert!(e10_near > e10, "freezing nearer the body disturbs more");
     assert!(e10 < 1e-4);
+}
+
+/// Coarsening settings of the tests: beyond `distance` body lengths, spacing `ratio` d (at least `min` m).
+fn coarsening(distance: f64, ratio: f64, min: f64) -> FarWakeParams {
+    FarWakeParams {
+        coarsen: Some(Coarsening {
+            distance,
+            spacing_ratio: ratio,
+            min_spacing: min,
+            after: 0,
+        }),
+        ..Default::default()
+    }
+}
+
+/// Circulation, linear impulse (x, y) and angular impulse about the origin: sum g, sum g x, sum g y, sum g |z|^2.
+fn invariants(p: &Particles) -> [f64; 4] {
+    let mut s = [0.0; 4];
+    for k in 0..p.len() {
+        let (x, y, g) = (p.x[k], p.y[k], p.gamma[k]);
+        s[0] += g;
+        s[1] += g * x;
+        s[2] += g * y;
+        s[3] += g * (x * x + y * y);
+    }
+    s
+}
+
+#[test]
+fn coarsening_conserves_circulation_linear_and_angular_impulse() {
+    // The wake-like street (runs of either sign, a spiral) and a run with unequal circulations.
+    let full = sample::wake_like(20_000, DELTA);
+    let mut p = full.clone();
+    let r = FarWake::new(coarsening(0.5, 0.2, DELTA), p.len()).apply(&mut p, &BODY_X, &BODY_Y);
+    assert!(r.coarsened > 1000 && p.len() == full.len() - 2 * r.coarsened, "{r:?}");
+    let (before, after) = (invariants(&full), invariants(&p));
+    let scale = [
+        full.gamma.iter().map(|g| g.abs()).sum::<f64>(),
+        full.gamma.iter().zip(&full.x).map(|(g, x)| (g * x).abs()).sum(),
+        full.gamma.iter().zip(&full.y).map(|(g, y)| (g * y).abs()).sum(),
+        full.gamma
+            .iter()
+            .zip(full.x.iter().zip(&full.y))
+            .map(|(g, (x, y))| (g * (x * x + y * y)).abs())
+            .sum(),
+    ];
+    for k in 0..4 {
+        assert!(
+            (after[k] - before[k]).abs() < 1e-12 * scale[k],
+            "invariant {k}: {} -> {}",
+            before[k],
+            after[k]
+        );
+    }
+    // The pair merge keeps the first three but not the fourth: what the two-particle replacement is for.
+    let mut merged = full.clone();
+    let prm = FarWakeParams {
+        merge_distance: Some(0.5),
+        merge_radius: DELTA,
+        ..Default::default()
+    };
+    FarWake::new(prm, merged.len()).apply(&mut merged, &BODY_X, &BODY_Y);
+    let lost = (invariants(&merged)[3] - before[3]).abs();
+    println!(
+        "angular impulse: coarsened {:.1e}, pair-merged {lost:.1e} (of {:.1e})",
+        (after[3] - before[3]).abs(),
+        scale[3]
+    );
+    // ... by far more than the tolerance the coarsening meets.
+    assert!(lost > 100.0 * 1e-12 * scale[3]);
+
+    let (x, y, g) = ([0.3, 0.1, -0.2, 0.4], [1.0, 1.2, 0.9, 1.5], [-1.0, -3.0, -0.5, -2.0]);
+    let rep = replace_run(&x, &y, &g);
+    let two = Particles {
+        x: vec![rep.first[0], rep.second[0]],
+        y: vec![rep.first[1], rep.second[1]],
+        gamma: vec![rep.gamma; 2],
+    };
+    let four = Particles {
+        x: x.to_vec(),
+        y: y.to_vec(),
+        gamma: g.to_vec(),
+    };
+    for (a, b) in invariants(&two).iter().zip(invariants(&four)) {
+        assert!((a - b).abs() < 1e-13 * b.abs().max(1.0), "{a} vs {b}");
+    }
+    // Ordered along the run: the first new particle on the side of the run's first.
+    let d = |p: [f64; 2]| (p[0] - x[0]).hypot(p[1] - y[0]);
+    assert!(d(rep.first) < d(rep.second));
+}
+
+/// Largest velocity difference at points a distance `d` (m) above the middle of a straight row of equal vortices
+/// spaced `s` (m), before and after one coarsening pass, relative to the sheet's velocity gamma / (2 s).
+fn coarsened_row_error(s: f64, d: f64) -> f64 {
+    let n = 4000;
+    let g = 1e-3;
+    let row = Particles {
+        x: (0..n).map(|k| k as f64 * s).collect(),
+        y: vec![0.0; n],
+        gamma: vec![g; n],
+    };
+    let mut coarse = row.clone();
+    // A body far away: every run qualifies at the spacing of the row.
+    let (bx, by) = ([0.5 * n as f64 * s; 2], [-1e3, -1e3 + 1.0]);
+    let r = FarWake::new(coarsening(0.0, 1.0, 2.0 * s), n).apply(&mut coarse, &bx, &by);
+    assert_eq!(r.coarsened, n / 4);
+    let mid = 0.5 * n as f64 * s;
+    let tx: Vec<f64> = (0..16).map(|k| mid + k as f64 * s / 4.0).collect();
+    let ty = vec![d; tx.len()];
+    let kernel = Kernel::new(KernelKind::Gaussian, 0.1 * s);
+    let mut a = DirectSum::new(kernel);
+    a.prepare(&row);
+    let mut b = DirectSum::new(kernel);
+    b.prepare(&coarse);
+    let (ua, va) = eval(&a, &tx, &ty);
+    let (ub, vb) = eval(&b, &tx, &ty);
+    let e = (0..tx.len())
+        .map(|k| (ua[k] - ub[k]).hypot(va[k] - vb[k]))
+        .fold(0.0, f64::max);
+    e / (g / (2.0 * s))
+}
+
+#[test]
+fn coarsened_row_field_error_falls_as_the_new_period_predicts() {
+    // Four particles become two: the row's period becomes 4 s, and its field departs from the sheet's by
+    // O(exp(-2 pi d / (4 s))), while the original row's departure, O(exp(-2 pi d / s)), is far below.
+    let s = 0.01;
+    let ds = [0.04, 0.06, 0.08];
+    let e: Vec<f64> = ds.iter().map(|&d| coarsened_row_error(s, d)).collect();
+    let expected = 2.0 * std::f64::consts::PI / (4.0 * s);
+    for k in 0..2 {
+        let rate = (e[k] / e[k + 1]).ln() / (ds[k + 1] - ds[k]);
+        println!(
+            "d {} -> {} m: error {:.2e} -> {:.2e}, decay rate {rate:.1} /m (expected {expected:.1})",
+            ds[k],
+            ds[k + 1],
+            e[k],
+            e[k + 1]
+        );
+        assert!((rate / expected - 1.0).abs() < 0.05, "rate {rate}, expected {expected}");
+    }
+    assert!(e[0] < 1e-2);
+}
+
+#[test]
+fn coarsening_makes_the_count_grow_with_the_log_of_the_extent() {
+    // A straight sheet behind the body, from its tail out to `extent` m, 0.1 core radii apart (a slow
+    // trailing edge's spacing); coarsened until nothing changes.
+    let count = |extent: f64| {
+        let s = 0.1 * DELTA;
+        let n = (extent / s) as usize;
+        let mut p = Particles {
+            x: (0..n).map(|k| 1.0 + k as f64 * s).collect(),
+            y: vec![0.0; n],
+            gamma: vec![1e-4; n],
+        };
+        let mut far = FarWake::new(coarsening(0.05, 0.1, 0.5 * DELTA), n);
+        while far.apply(&mut p, &BODY_X, &BODY_Y).coarsened > 0 {}
+        (n, p.len())
+    };
+    let (n1, c1) = count(1.0);
+    let (n10, c10) = count(10.0);
+    let (n100, c100) = count(100.0);
+    println!("sheet of {n1}, {n10}, {n100} particles coarsened to {c1}, {c10}, {c100}");
+    // Each decade of extent adds about the same number of particles.
+    let (first, second) = ((c10 - c1) as f64, (c100 - c10) as f64);
+    assert!((second / first - 1.0).abs() < 0.3, "{first} then {second}");
+    assert!(c100 < n100 / 100);
 }

@@ -112,6 +112,18 @@ pub struct Wake {
     /// The newest this-many particles (one is shed per step: the last this-many steps' particles) are never
     /// merged.
     pub merge_after: usize,
+    /// Whether runs of four same-sign particles (consecutive in shedding order) closer together than a spacing
+    /// growing with their distance from the body are replaced by two, conserving circulation, linear and
+    /// angular impulse ([`crate::wake::coarsen`]).
+    pub coarsen: bool,
+    /// Distance from every body node within which particles are never coarsened (body lengths).
+    pub coarsen_distance: f64,
+    /// Target spacing of coarsened particles per unit distance from the nearest body node (dimensionless).
+    pub coarsen_spacing_ratio: f64,
+    /// Smallest target spacing, near the body (core radii).
+    pub coarsen_min_spacing: f64,
+    /// The newest this-many particles (the last this-many steps' particles) are never coarsened (steps).
+    pub coarsen_after: usize,
     /// Whether a particle that crossed a body panel (all but the last) during a step is mirrored back across
     /// it before the step is accepted.
     pub reflect_crossings: bool,

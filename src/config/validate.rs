@@ -50,6 +50,19 @@ impl Case {
             w.merge_radius > 0.0 && w.merge_radius <= 10.0,
             "must be in (0, 10] (core radii)".to_string(),
         );
+        c.non_negative("wake.coarsen_distance", w.coarsen_distance, "body lengths");
+        c.rule(
+            "wake.coarsen_spacing_ratio",
+            w.coarsen_spacing_ratio,
+            (0.0..=1.0).contains(&w.coarsen_spacing_ratio),
+            "must be in [0, 1] (spacing per distance from the body, dimensionless)".to_string(),
+        );
+        c.rule(
+            "wake.coarsen_min_spacing",
+            w.coarsen_min_spacing,
+            w.coarsen_min_spacing > 0.0 && w.coarsen_min_spacing <= 100.0,
+            "must be in (0, 100] (core radii)".to_string(),
+        );
         c.rule(
             "wake.absorb_distance",
             w.absorb_distance,

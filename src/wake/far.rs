@@ -10,7 +10,10 @@
 //!    circulation-weighted centroid (so circulation and linear impulse sum Gamma z are conserved). Repeated
 //!    every step, merging coarsens an over-resolved sheet (one particle per step at a slow trailing edge puts
 //!    them a small fraction of a core radius apart) until neighbours are about `merge_radius` apart;
-//! 3. **freeze**: flags the particles beyond `freeze_distance`; they still induce velocity, but the convection
+//! 3. **coarsen** runs of four same-sign particles consecutive in shedding order into two, conserving
+//!    circulation, linear and angular impulse, where they are closer together than a spacing that grows with
+//!    their distance from the body ([`super::coarsen`]);
+//! 4. **freeze**: flags the particles beyond `freeze_distance`; they still induce velocity, but the convection
 //!    should skip them ([`FarWake::frozen`], [`FarWake::active`]).
 //!
 //! Removal and merging keep the relative order of the remaining particles, and carry per-particle history
@@ -19,6 +22,7 @@
 //! measured in tests/wake.rs (`far_wake_*`), their effect on a whole run in tests/fluid.rs.
 
 use super::Particles;
+use super::coarsen::{Coarsening, coarsen};
 use crate::Case;
 
 /// Settings of [`FarWake`]; a `None` switches that action off.
@@ -34,6 +38,8 @@ pub struct FarWakeParams {
     pub merge_radius: f64,
     /// ... and older than the newest this-many particles (one is shed per step, so: steps).
     pub merge_after: usize,
+    /// Coarsening of runs of four particles into two ([`super::coarsen`]).
+    pub coarsen: Option<Coarsening>,
 }
 
 impl FarWakeParams {
@@ -46,12 +52,21 @@ impl FarWakeParams {
             merge_distance: w.merge.then_some(w.merge_distance),
             merge_radius: w.merge_radius * w.core_radius,
             merge_after: w.merge_after,
+            coarsen: w.coarsen.then_some(Coarsening {
+                distance: w.coarsen_distance,
+                spacing_ratio: w.coarsen_spacing_ratio,
+                min_spacing: w.coarsen_min_spacing * w.core_radius,
+                after: w.coarsen_after,
+            }),
         }
     }
 
     /// Whether any action is switched on.
     pub fn is_active(&self) -> bool {
-        self.freeze_distance.is_some() || self.remove_distance.is_some() || self.merge_distance.is_some()
+        self.freeze_distance.is_some()
+            || self.remove_distance.is_some()
+            || self.merge_distance.is_some()
+            || self.coarsen.is_some()
     }
 }
 
@@ -66,6 +81,8 @@ pub struct FarWakeReport {
     pub removed_circulation: f64,
     /// Merges done by this call (each takes one particle away).
     pub merged: usize,
+    /// Runs of four replaced by two by this call (each takes two particles away).
+    pub coarsened: usize,
     /// Circulation removed since the start (m^2/s).
     pub total_removed_circulation: f64,
     /// Particles removed since the start.
@@ -215,6 +232,11 @@ impl FarWake {
             truncate(particles, keep);
             with_history = kept_with_history;
         }
+        if let Some(c) = &self.params.coarsen {
+            let Particles { x, y, gamma } = particles;
+            (report.coarsened, with_history) =
+                coarsen(c, x, y, gamma, history, with_history, body_x, body_y, body_length);
+        }
         for h in history.iter_mut() {
             h.truncate(with_history);
         }
@@ -230,7 +252,7 @@ impl FarWake {
 }
 
 impl FarWake {
-    /// Recomputes the frozen mask (step 3 of [`apply`](Self::apply)) alone and returns the frozen count,
+    /// Recomputes the frozen mask (step 4 of [`apply`](Self::apply)) alone and returns the frozen count,
     /// e.g. after a restart: it depends only on the particles and the body.
     pub fn flag_frozen(&mut self, particles: &Particles, body_x: &[f64], body_y: &[f64]) -> usize {
         let ([cx, cy], body_length) = centre_and_length(body_x, body_y);

@@ -17,8 +17,8 @@
 //!   [`WakeVelocity::add_self_velocity`] takes the full FMM path; any other targets (body points) walk the tree
 //!   one by one.
 //! - [`evaluator_from_case`]: the evaluator a case file asks for (`wake.summation`, `wake.tolerance`).
-//! - [`FarWake`] ([`far`]): optional freezing, removal and merging of far particles, with the removed
-//!   circulation accounted for.
+//! - [`FarWake`] ([`far`]): optional freezing, removal, merging and coarsening ([`coarsen`]) of particles
+//!   away from the body, with the removed circulation accounted for.
 //! - [`sample`]: synthetic wake-like particle sets for tests and benchmarks.
 //!
 //! Every evaluator gives bit-identical results for any number of rayon threads.
@@ -27,6 +27,7 @@
 //! at a distance r is gamma / (2 pi r) times the kernel's regularisation factor g(r / delta), where delta is the
 //! core radius (see [`Kernel`]).
 
+pub mod coarsen;
 mod direct;
 pub mod far;
 mod fmm;
@@ -34,6 +35,7 @@ pub mod free;
 mod near_field;
 pub mod sample;
 
+pub use coarsen::{Coarsening, Replacement, replace_run};
 pub use direct::DirectSum;
 pub use far::{FarWake, FarWakeParams, FarWakeReport};
 pub use fmm::{FastSum, FastSumParams, MAX_ORDER, order_for_tolerance};
