@@ -611,14 +611,15 @@ fn coarsened_row_error(s: f64, d: f64) -> f64 {
     let n = 4000;
     let g = 1e-3;
     let row = Particles {
-        x: (0..n).map(|k| k as f64 * s).collect(),
+        x: (0..n).map(|k| (k as f64 + 0.5) * s).collect(),
         y: vec![0.0; n],
         gamma: vec![g; n],
     };
     let mut coarse = row.clone();
-    // A body far away: every run qualifies at the spacing of the row.
+    // A body far away and a fixed target spacing whose cells (side min_spacing / sqrt 2) hold four particles
+    // each, consecutive.
     let (bx, by) = ([0.5 * n as f64 * s; 2], [-1e3, -1e3 + 1.0]);
-    let r = FarWake::new(coarsening(0.0, 1.0, 2.0 * s), n).apply(&mut coarse, &bx, &by);
+    let r = FarWake::new(coarsening(0.0, 0.0, 4.0 * std::f64::consts::SQRT_2 * s), n).apply(&mut coarse, &bx, &by);
     assert_eq!(r.coarsened, n / 4);
     let mid = 0.5 * n as f64 * s;
     let tx: Vec<f64> = (0..16).map(|k| mid + k as f64 * s / 4.0).collect();
@@ -682,4 +683,45 @@ fn coarsening_makes_the_count_grow_with_the_log_of_the_extent() {
     let (first, second) = ((c10 - c1) as f64, (c100 - c10) as f64);
     assert!((second / first - 1.0).abs() < 0.3, "{first} then {second}");
     assert!(c100 < n100 / 100);
+}
+
+#[test]
+fn coarsening_spares_the_body_s_neighbourhood_the_newest_and_mixed_signs() {
+    // Eight particles of one sign within a core radius of (x0, 0.5), 0.5 m above the unit body.
+    let cluster = |x0: f64, sign: f64| Particles {
+        x: (0..8).map(|k| x0 + 1e-3 * (k % 3) as f64).collect(),
+        y: (0..8).map(|k| 0.5 + 1e-3 * (k / 3) as f64).collect(),
+        gamma: vec![sign * 1e-4; 8],
+    };
+    let apply = |prm: FarWakeParams, mut p: Particles| {
+        let r = FarWake::new(prm, p.len()).apply(&mut p, &BODY_X, &BODY_Y);
+        (r.coarsened, p.len())
+    };
+    assert_eq!(apply(coarsening(0.1, 0.1, DELTA), cluster(0.5, 1.0)), (2, 4));
+    assert_eq!(
+        apply(coarsening(0.6, 0.1, DELTA), cluster(0.5, 1.0)),
+        (0, 8),
+        "within the distance"
+    );
+    let mut newest = coarsening(0.1, 0.1, DELTA);
+    if let Some(c) = newest.coarsen.as_mut() {
+        c.after = 5;
+    }
+    assert_eq!(apply(newest, cluster(0.5, 1.0)), (0, 8), "three old ones are not four");
+    let mut mixed = cluster(0.5, 1.0);
+    for k in (0..8).step_by(2) {
+        mixed.gamma[k] = -mixed.gamma[k];
+    }
+    assert_eq!(
+        apply(coarsening(0.1, 0.1, DELTA), mixed.clone()),
+        (2, 4),
+        "each sign in fours of its own"
+    );
+    let mut three = mixed.clone();
+    three.gamma[7] = -three.gamma[7];
+    assert_eq!(
+        apply(coarsening(0.1, 0.1, DELTA), three).0,
+        1,
+        "five of one sign, three of the other"
+    );
 }

@@ -1,9 +1,12 @@
-//! Coarsening of the wake: runs of four same-sign particles, consecutive in shedding order, replaced by two,
-//! so that the particles' spacing grows with their distance from the body.
+//! Coarsening of the wake: four same-sign particles that lie in one grid cell no wider than a target spacing
+//! are replaced by two, so that the particles' spacing grows with their distance from the body.
 //!
 //! Why: a slow trailing edge sheds one particle per step a small fraction of a core radius apart, and the wake
-//! of a swimmer that barely moves stays around the body (after 10 s of the default case, 5,144 particles all
-//! within 1.5 body lengths of its centre). Where the wake is far from the body, the velocity it induces there
+//! of a swimmer that barely moves stays around the body: after 10 s of the default case, 5,144 particles all
+//! within 1.5 body lengths of its centre, rolled up into clusters (at 5 s, 93% of the particles had three or
+//! more of their sign within a tenth of their distance from the body) while neighbours in shedding order
+//! were a median 10 core radii apart, so the clusters are found in space (a grid), not along the sheet. Where
+//! the wake is away from the body, the velocity it induces there
 //! depends on it only through a smooth field: the field of a row of vortices a spacing h apart, seen from a
 //! distance d, differs from the continuous sheet's by a relative O(exp(-2 pi d / h)), so a spacing that grows in
 //! proportion to d, h = ratio d, keeps that error fixed and the particle count grows only with the logarithm
@@ -71,13 +74,30 @@ pub fn replace_run(x: &[f64], y: &[f64], gamma: &[f64]) -> Replacement {
     }
 }
 
-/// One coarsening pass over `particles` (x, y, gamma in shedding order), in place, relative to the body whose
-/// nodes are at (`body_x`, `body_y`) (m) and whose length is `body_length` (m): every run of four consecutive
-/// particles that qualifies (one sign; all older than the newest `after`; all with history or all without;
-/// all farther than `distance` from every node; each separation at most the target spacing at the run's
-/// smallest node distance) becomes two ([`replace_run`]), from the oldest on, a particle taking part in one
-/// replacement per pass at most. `history` arrays cover the oldest `with_history` particles and are kept in
-/// step. Returns (replacements made, the new length of the history prefix). Allocates nothing.
+/// Scratch of [`coarsen`], allocated once with the wake's capacity.
+#[derive(Debug, Clone, Default)]
+pub(super) struct ClusterScratch {
+    keys: Vec<(u64, u32)>,
+    removed: Vec<bool>,
+}
+
+impl ClusterScratch {
+    pub(super) fn with_capacity(capacity: usize) -> Self {
+        ClusterScratch {
+            keys: Vec::with_capacity(capacity),
+            removed: Vec::with_capacity(capacity),
+        }
+    }
+}
+
+/// One coarsening pass over `particles` (x, y, gamma, in wake order: the oldest first), in place, relative to
+/// the body whose nodes are at (`body_x`, `body_y`) (m) and whose length is `body_length` (m). The particles
+/// older than the newest `after` and farther than `distance` from every node are binned by sign, by whether
+/// they have history (`history` arrays cover the oldest `with_history` particles and are kept in step) and
+/// by a grid cell whose diagonal is at most their target spacing max(ratio d, min_spacing) at their node
+/// distance d (square cells of side min_spacing 2^k / sqrt 2, the largest k that fits, aligned on the
+/// origin); every four particles of one bin, in wake order, become two ([`replace_run`]) in the slots of the
+/// first two. Returns (replacements made, the new length of the history prefix). Allocates nothing.
 #[allow(clippy::too_many_arguments)]
 pub(super) fn coarsen(
     params: &Coarsening,
@@ -89,20 +109,22 @@ pub(super) fn coarsen(
     body_x: &[f64],
     body_y: &[f64],
     body_length: f64,
+    scratch: &mut ClusterScratch,
 ) -> (usize, usize) {
-    const RUN: usize = 4;
+    const OFFSET: f64 = (1u64 << 27) as f64;
     let n = x.len();
     let eligible = n.saturating_sub(params.after);
     let near = params.distance * body_length;
     let (lo_x, hi_x) = super::far::min_max(body_x);
     let (lo_y, hi_y) = super::far::min_max(body_y);
-    // A lower bound of the distance to the nearest node: the distance to the nodes' bounding box.
-    let box_distance = |px: f64, py: f64| {
+    let node_distance = |px: f64, py: f64| {
         let dx = (lo_x - px).max(px - hi_x).max(0.0);
         let dy = (lo_y - py).max(py - hi_y).max(0.0);
-        dx.hypot(dy)
-    };
-    let node_distance = |px: f64, py: f64| {
+        let boxed = dx.hypot(dy);
+        // Far outside the box the box distance is within a few percent of the nodes' (and below it).
+        if boxed > body_length {
+            return boxed;
+        }
         body_x
             .iter()
             .zip(body_y)
@@ -110,68 +132,81 @@ pub(super) fn coarsen(
             .fold(f64::INFINITY, f64::min)
             .sqrt()
     };
-    let spacing = |d: f64| (params.spacing_ratio * d).max(params.min_spacing);
-    let qualifies = |x: &[f64], y: &[f64], gamma: &[f64], i: usize| {
-        let run = i..i + RUN;
-        let positive = gamma[i] > 0.0;
-        if !run
-            .clone()
-            .all(|k| if positive { gamma[k] > 0.0 } else { gamma[k] < 0.0 })
-        {
-            return false;
+    let base = params.min_spacing / std::f64::consts::SQRT_2;
+    scratch.keys.clear();
+    for i in 0..eligible {
+        let d = node_distance(x[i], y[i]);
+        if d <= near || gamma[i] == 0.0 {
+            continue;
         }
-        if (i < with_history) != (i + RUN - 1 < with_history) {
-            return false;
+        let h = (params.spacing_ratio * d).max(params.min_spacing);
+        let level = (h / params.min_spacing).log2().floor().clamp(0.0, 30.0);
+        let cell = base * level.exp2();
+        let (cx, cy) = ((x[i] / cell).floor() + OFFSET, (y[i] / cell).floor() + OFFSET);
+        if !(0.0..2.0 * OFFSET).contains(&cx) || !(0.0..2.0 * OFFSET).contains(&cy) {
+            continue;
         }
-        let widest = (i..i + RUN - 1)
-            .map(|k| (x[k + 1] - x[k]).hypot(y[k + 1] - y[k]))
-            .fold(0.0, f64::max);
-        // The cheap bound first: far enough from the box is far enough from every node.
-        let boxed = run
-            .clone()
-            .map(|k| box_distance(x[k], y[k]))
-            .fold(f64::INFINITY, f64::min);
-        if boxed > near && widest <= spacing(boxed) {
-            return true;
+        let key = (level as u64) << 58
+            | u64::from(gamma[i] > 0.0) << 57
+            | u64::from(i < with_history) << 56
+            | (cx as u64) << 28
+            | cy as u64;
+        scratch.keys.push((key, i as u32));
+    }
+    scratch.keys.sort_unstable();
+    scratch.removed.clear();
+    scratch.removed.resize(n, false);
+    let mut replaced = 0;
+    let keys = &scratch.keys;
+    let mut start = 0;
+    while start < keys.len() {
+        let mut end = start + 1;
+        while end < keys.len() && keys[end].0 == keys[start].0 {
+            end += 1;
         }
-        let d = run.map(|k| node_distance(x[k], y[k])).fold(f64::INFINITY, f64::min);
-        d > near && widest <= spacing(d)
-    };
-
-    let (mut i, mut keep, mut kept_with_history, mut replaced) = (0, 0, 0, 0);
-    while i < n {
-        if i + RUN <= eligible && qualifies(x, y, gamma, i) {
-            let r = replace_run(&x[i..i + RUN], &y[i..i + RUN], &gamma[i..i + RUN]);
-            let total: f64 = gamma[i..i + RUN].iter().sum();
-            if i < with_history {
+        let mut q = start;
+        while q + 4 <= end {
+            let m = [keys[q].1, keys[q + 1].1, keys[q + 2].1, keys[q + 3].1].map(|k| k as usize);
+            let (qx, qy, qg) = (m.map(|k| x[k]), m.map(|k| y[k]), m.map(|k| gamma[k]));
+            let r = replace_run(&qx, &qy, &qg);
+            let total: f64 = qg.iter().sum();
+            if m[0] < with_history {
                 for h in history.iter_mut() {
-                    let mean = (i..i + RUN).map(|k| gamma[k] / total * h[k]).sum::<f64>();
-                    h[keep] = mean;
-                    h[keep + 1] = mean;
+                    let mean = (0..4).map(|j| qg[j] / total * h[m[j]]).sum::<f64>();
+                    h[m[0]] = mean;
+                    h[m[1]] = mean;
                 }
-                kept_with_history += 2;
             }
-            for (k, [px, py]) in [(keep, r.first), (keep + 1, r.second)] {
+            for (k, [px, py]) in [(m[0], r.first), (m[1], r.second)] {
                 x[k] = px;
                 y[k] = py;
                 gamma[k] = r.gamma;
             }
-            keep += 2;
-            i += RUN;
+            scratch.removed[m[2]] = true;
+            scratch.removed[m[3]] = true;
             replaced += 1;
-        } else {
-            x[keep] = x[i];
-            y[keep] = y[i];
-            gamma[keep] = gamma[i];
-            if i < with_history {
-                for h in history.iter_mut() {
-                    h[keep] = h[i];
-                }
-                kept_with_history += 1;
-            }
-            keep += 1;
-            i += 1;
+            q += 4;
         }
+        start = end;
+    }
+    if replaced == 0 {
+        return (0, with_history);
+    }
+    let (mut keep, mut kept_with_history) = (0, 0);
+    for i in 0..n {
+        if scratch.removed[i] {
+            continue;
+        }
+        x[keep] = x[i];
+        y[keep] = y[i];
+        gamma[keep] = gamma[i];
+        if i < with_history {
+            for h in history.iter_mut() {
+                h[keep] = h[i];
+            }
+            kept_with_history += 1;
+        }
+        keep += 1;
     }
     x.truncate(keep);
     y.truncate(keep);

@@ -10,9 +10,9 @@
 //!    circulation-weighted centroid (so circulation and linear impulse sum Gamma z are conserved). Repeated
 //!    every step, merging coarsens an over-resolved sheet (one particle per step at a slow trailing edge puts
 //!    them a small fraction of a core radius apart) until neighbours are about `merge_radius` apart;
-//! 3. **coarsen** runs of four same-sign particles consecutive in shedding order into two, conserving
-//!    circulation, linear and angular impulse, where they are closer together than a spacing that grows with
-//!    their distance from the body ([`super::coarsen`]);
+//! 3. **coarsen**: four same-sign particles within a cell no wider than a spacing that grows with their
+//!    distance from the body become two, conserving circulation, linear and angular impulse
+//!    ([`super::coarsen`]);
 //! 4. **freeze**: flags the particles beyond `freeze_distance`; they still induce velocity, but the convection
 //!    should skip them ([`FarWake::frozen`], [`FarWake::active`]).
 //!
@@ -22,7 +22,7 @@
 //! measured in tests/wake.rs (`far_wake_*`), their effect on a whole run in tests/fluid.rs.
 
 use super::Particles;
-use super::coarsen::{Coarsening, coarsen};
+use super::coarsen::{ClusterScratch, Coarsening, coarsen};
 use crate::Case;
 
 /// Settings of [`FarWake`]; a `None` switches that action off.
@@ -38,7 +38,7 @@ pub struct FarWakeParams {
     pub merge_radius: f64,
     /// ... and older than the newest this-many particles (one is shed per step, so: steps).
     pub merge_after: usize,
-    /// Coarsening of runs of four particles into two ([`super::coarsen`]).
+    /// Coarsening of four particles into two ([`super::coarsen`]).
     pub coarsen: Option<Coarsening>,
 }
 
@@ -81,7 +81,7 @@ pub struct FarWakeReport {
     pub removed_circulation: f64,
     /// Merges done by this call (each takes one particle away).
     pub merged: usize,
-    /// Runs of four replaced by two by this call (each takes two particles away).
+    /// Fours replaced by twos by this call (each takes two particles away).
     pub coarsened: usize,
     /// Circulation removed since the start (m^2/s).
     pub total_removed_circulation: f64,
@@ -97,6 +97,7 @@ pub struct FarWake {
     active: Vec<usize>,
     total_removed_circulation: f64,
     total_removed: usize,
+    clusters: ClusterScratch,
 }
 
 impl FarWake {
@@ -108,6 +109,7 @@ impl FarWake {
             active: Vec::with_capacity(capacity),
             total_removed_circulation: 0.0,
             total_removed: 0,
+            clusters: ClusterScratch::with_capacity(capacity),
         }
     }
 
@@ -234,8 +236,18 @@ impl FarWake {
         }
         if let Some(c) = &self.params.coarsen {
             let Particles { x, y, gamma } = particles;
-            (report.coarsened, with_history) =
-                coarsen(c, x, y, gamma, history, with_history, body_x, body_y, body_length);
+            (report.coarsened, with_history) = coarsen(
+                c,
+                x,
+                y,
+                gamma,
+                history,
+                with_history,
+                body_x,
+                body_y,
+                body_length,
+                &mut self.clusters,
+            );
         }
         for h in history.iter_mut() {
             h.truncate(with_history);
