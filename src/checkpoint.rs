@@ -54,7 +54,9 @@ pub const MAGIC: [u8; 8] = *b"SWFSICKP";
 /// 4: the payload is one postcard encoding of the run's state instead of hand-written tagged sections.
 /// 5: the clocks derived from the step count leave the state (the beam's time, the coupler's step count,
 /// the fluid's committed time); the fluid's last step size is `last_dt`.
-pub const FORMAT_VERSION: u32 = 5;
+/// 6: the run recorder's samples are the history of the stopping rule (`history_*`, the swimming speed
+/// added) and it holds the CPU time so far.
+pub const FORMAT_VERSION: u32 = 6;
 
 /// Header length (bytes).
 const HEADER: usize = 40;

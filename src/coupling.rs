@@ -15,6 +15,7 @@
 
 use crate::analysis::BodyFrame;
 use crate::beam::{AddedMass, Beam, BeamError, BeamState, StepLoads, Support};
+use crate::cost::PhaseTimer;
 use crate::fluid::{AddedMass as AddedMassSolver, BodyKinematics, FluidError, PanelMethod, added_mass};
 use crate::state::{StateMismatch, copy_exact};
 use nalgebra::DMatrix;
@@ -137,6 +138,9 @@ pub struct Coupler {
     fluid_fy: Vec<f64>,
     fx: Vec<f64>,
     fy: Vec<f64>,
+    /// Wall time of the beam solves and of the fluid solves, when measured ([`crate::cost`]).
+    structure_time: PhaseTimer,
+    fluid_time: PhaseTimer,
 }
 
 /// What the coupler carries from one step to the next ([`crate::state`]): the rest is scratch.
@@ -172,7 +176,20 @@ impl Coupler {
             fluid_fy: z(),
             fx: z(),
             fy: z(),
+            structure_time: PhaseTimer::default(),
+            fluid_time: PhaseTimer::default(),
         }
+    }
+
+    /// Starts measuring (from zero) or stops measuring the wall time of the beam and fluid solves.
+    pub fn measure_time(&mut self, on: bool) {
+        self.structure_time = PhaseTimer::new(on);
+        self.fluid_time = PhaseTimer::new(on);
+    }
+
+    /// Wall time (s) of the beam solves and of the fluid solves since [`Coupler::measure_time`] (0 if off).
+    pub fn solve_times(&self) -> (f64, f64) {
+        (self.structure_time.seconds(), self.fluid_time.seconds())
     }
 
     /// Advances beam and fluid together from the committed time to `t_new` (s), with the active moment
@@ -213,7 +230,9 @@ impl Coupler {
             report.iterations += 1;
             self.add_drag(body);
             let loads = self.loads(moment, head);
+            let timed = self.structure_time.start();
             let s = beam.solve_step(dt, &loads)?;
+            self.structure_time.stop(timed);
             report.newton_iterations += s.newton_iterations;
 
             let trial = beam.trial();
@@ -227,7 +246,9 @@ impl Coupler {
                     self.reference[2 * i + d] = new;
                 }
             }
+            let timed = self.fluid_time.start();
             let loads = fluid.solve(t_new, dt, &body.kinematics())?;
+            self.fluid_time.stop(timed);
             self.fx.copy_from_slice(&loads.fx);
             self.fy.copy_from_slice(&loads.fy);
             self.fluid_fx.copy_from_slice(&loads.fx);

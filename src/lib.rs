@@ -62,12 +62,13 @@
 //!   charts of the delayed damped oscillator.
 //! - [`config`] (the parameters of §2 and §3): the case file (TOML), its defaults (the paper's swimmer under
 //!   the feedback of Fig. 2) and validation.
-//! - [`state`], [`run`], [`checkpoint`], [`io`], and with the feature `cli` `viz`, `plot` and `cli` (not in the paper): each part's
-//!   state as plain data, a whole run with its outputs and checkpoints, files and snapshots, pictures, and
-//!   the `swimfsi` command line.
+//! - [`state`], [`cost`], [`run`], [`checkpoint`], [`io`], and with the feature `cli` `viz`, `plot` and `cli` (not in the
+//!   paper): each part's state as plain data, what a run costs (CPU time, the step's phases), a whole run
+//!   with its outputs, its stopping rule and checkpoints, files and snapshots, pictures, and the `swimfsi`
+//!   command line.
 //!
-//! The modules form layers, each importing only from the layers before it: `state`, `config`, `analysis`,
-//! `delay` (plain data and mathematics); `beam`, `wake`; `fluid`; `coupling`, `actuation`; `sim`; `io`;
+//! The modules form layers, each importing only from the layers before it: `state`, `cost`, `config`,
+//! `analysis`, `delay` (plain data and mathematics); `beam`, `wake`; `fluid`; `coupling`, `actuation`; `sim`; `io`;
 //! `checkpoint`; `run`; `sweep`; and, with the feature `cli`, `plot`, `viz`, `reproduce`, `cli`.
 
 pub mod actuation;
@@ -77,6 +78,7 @@ pub mod checkpoint;
 #[cfg(feature = "cli")]
 pub mod cli;
 pub mod config;
+pub mod cost;
 pub mod coupling;
 pub mod delay;
 pub mod fluid;

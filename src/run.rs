@@ -2,6 +2,16 @@
 //! write `timeseries.csv`, `summary.json` and the effective `case.toml`, and the snapshots of the case's
 //! schedule ([`crate::io::snapshot`]).
 //!
+//! ## When a run ends
+//!
+//! By `numerics.stop` ([`StopRule`]): at `numerics.duration`, or, with `"quasi-steady"`, as soon as the last
+//! analysis window (the last `analysis.window_steps` steps) and the one before agree
+//! ([`crate::analysis::windows_agree`], `numerics.steady_tolerance`) at [`STEADY_CHECKS`] checks in a row,
+//! or the body is at rest over the last window ([`crate::analysis::at_rest`], `numerics.rest_tolerance`),
+//! tested every [`StopRule::check_every`] steps (at whole multiples of it, so a resumed run tests at the same steps) and
+//! at `numerics.duration` at the latest. `summary.json` says which ended the run (`stop_reason`) and when
+//! (`stopped_at_s`); its window statistics are those of the last window either way.
+//!
 //! Files are written atomically; `summary.json` only for a run that finished. A failing run keeps its partial
 //! time series, writes `failure.json` (what failed, at which step and time, the body nodes and the last
 //! observation) and returns the error.
@@ -13,18 +23,21 @@
 //! [`RunControl::stop`] flag is raised (Ctrl-C or SIGTERM at the command line): then it finishes the current
 //! step, checkpoints, keeps the partial time series and returns [`RunError::Interrupted`]. [`resume_run`]
 //! continues a run directory from its newest good checkpoint with `DIR/case.toml` as the case; the resumed
-//! run's `timeseries.csv` and `summary.json` are byte-identical to an uninterrupted run's, except
-//! `summary.json`'s `wall_time_s` (the wall time of all segments together, which no two runs share). The
-//! checkpoints are deleted when the run finishes.
+//! run's `timeseries.csv` and `summary.json` are byte-identical to an uninterrupted run's (the stopping
+//! rule's decision included: the checkpoint holds the samples it tests), except `summary.json`'s
+//! `wall_time_s` and `cpu_time_s` (the wall and CPU time of all segments together, which no two runs share)
+//! and `phase_wall_time` (of the last segment). The checkpoints are deleted when the run finishes.
 
 use crate::Case;
-use crate::analysis::{HeaveResponse, WindowSummary, heave_response, summarise_window};
+use crate::analysis::{HeaveResponse, WindowSummary, at_rest, heave_response, summarise_window, windows_agree};
 use crate::checkpoint::{self, CheckpointError};
+use crate::config::StopRule;
+use crate::cost::{StepCost, thread_cpu_time};
 use crate::io::CsvPosition;
 use crate::io::snapshot::SnapshotRecorder;
 use crate::io::{self, CsvWriter, OutputError};
 use crate::sim::{Observation, SimError, Simulation, SimulationState, StateError};
-use crate::state::copy_at_most;
+use crate::state::{StateMismatch, copy_at_most};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -141,6 +154,10 @@ pub struct RunSummary {
     pub window_steps: usize,
     /// Steps run.
     pub steps: usize,
+    /// Which rule ended the run (`numerics.stop`).
+    pub stop_reason: StopReason,
+    /// When it ended: steps run times numerics.dt (s).
+    pub stopped_at_s: f64,
     /// Wake particles at the end.
     pub wake_particles: usize,
     /// Particles removed by far-wake management over the run.
@@ -151,9 +168,17 @@ pub struct RunSummary {
     pub wake_reflections: usize,
     /// Wake particles absorbed into the body's bound circulation (`wake.absorb_distance`).
     pub wake_absorbed: usize,
-    /// Wall-clock time of the run (s), all segments of a resumed run together: the one field in which two
-    /// runs of the same case (or a resumed and an uninterrupted one) differ.
+    /// Wall-clock time of the run (s), all segments of a resumed run together: with `cpu_time_s` (and
+    /// `phase_wall_time` when measured) the fields in which two runs of the same case (or a resumed and an
+    /// uninterrupted one) differ.
     pub wall_time_s: f64,
+    /// CPU time of the thread that ran it (s), all segments together ([`thread_cpu_time`]: the whole CPU
+    /// time of the run with `RAYON_NUM_THREADS=1`; with more threads the others' share of the wake is not in
+    /// it); `None` where the system does not tell.
+    pub cpu_time_s: Option<f64>,
+    /// With `output.step_cost`: the wall time (not CPU time) of the step's phases on the stepping thread over
+    /// the steps of this segment (of a resumed run: since the resume).
+    pub phase_wall_time: Option<StepCost>,
     /// Mean fluid–structure iterations per step.
     pub coupling_iterations_mean: f64,
     /// Largest fluid–structure iteration count of a step.
@@ -171,7 +196,19 @@ pub struct RunSummary {
     pub parameters: Case,
 }
 
-/// Runs `case` to `numerics.duration`, writing into `options.out`.
+/// Which rule ended a run ([`StopRule`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum StopReason {
+    /// It ran to `numerics.duration`.
+    Duration,
+    /// The last analysis window and the one before agreed.
+    QuasiSteady,
+    /// The body was at rest over the last analysis window.
+    AtRest,
+}
+
+/// Runs `case` until its stopping rule ends it (`numerics.stop`), writing into `options.out`.
 pub fn run_case(case: &Case, options: &RunOptions) -> Result<RunSummary, RunError> {
     run_case_with(case, options, &RunControl::default())
 }
@@ -182,14 +219,16 @@ pub fn run_case_with(case: &Case, options: &RunOptions, control: &RunControl) ->
     io::prepare_output_dir(out, &RUN_FILES, options.force)?;
     io::write_atomic(&out.join("case.toml"), case.to_toml_string().as_bytes())?;
     let started = Instant::now();
+    let cpu_started = thread_cpu_time();
     let mut sim = Simulation::new(case).map_err(RunError::Setup)?;
-    let mut recorder = Recorder::new(&out.join("timeseries.csv"), case.analysis.window_steps)?;
+    let mut recorder = Recorder::new(&out.join("timeseries.csv"), case)?;
     recorder.record(&sim.observe(), 0, case.output.timeseries_every)?;
     let mut snapshots = SnapshotRecorder::create(case, out, case.total_steps(), options.force)?;
     snapshots.record(&sim, 0)?;
-    // The setup counts towards the wall time, as the time already spent does for a resumed run.
+    // The setup counts towards the wall and CPU time, as the time already spent does for a resumed run.
     let tally = Tally {
         wall_time_s: started.elapsed().as_secs_f64(),
+        cpu_time_s: cpu_since(Some(0.0), cpu_started),
         ..Tally::default()
     };
     drive(case, options, control, sim, recorder, snapshots, tally)
@@ -283,15 +322,8 @@ fn restore(case: &Case, dir: &Path, path: &Path, hash: u64) -> Result<(Simulatio
             state: sim.steps(),
         });
     }
-    let window = case.analysis.window_steps;
-    let windowed = || Vec::with_capacity(window);
-    let (mut v_par, mut tail, mut tail_y) = (windowed(), windowed(), windowed());
-    (|| {
-        copy_at_most("recorder.window_v_par", &mut v_par, &recorder.window_v_par, window)?;
-        copy_at_most("recorder.window_tail", &mut tail, &recorder.window_tail, window)?;
-        copy_at_most("recorder.window_tail_y", &mut tail_y, &recorder.window_tail_y, window)
-    })()
-    .map_err(|e| unfit(e.into()))?;
+    let mut history = History::new(case);
+    history.restore(&recorder, sim.steps()).map_err(|e| unfit(e.into()))?;
     let at = CsvPosition {
         bytes: recorder.timeseries_bytes,
         rows: recorder.timeseries_rows,
@@ -300,15 +332,15 @@ fn restore(case: &Case, dir: &Path, path: &Path, hash: u64) -> Result<(Simulatio
     let csv = CsvWriter::resume(&dir.join("timeseries.csv"), at)?;
     let recorder_now = Recorder {
         csv,
-        v_par,
-        tail,
-        tail_y,
+        history,
         last: None,
     };
     let tally = Tally {
         iterations_sum: recorder.iterations_sum,
         iterations_max: recorder.iterations_max,
         wall_time_s: recorder.wall_time_s,
+        cpu_time_s: recorder.cpu_time_s,
+        steady_checks: recorder.steady_checks,
     };
     Ok((sim, recorder_now, tally))
 }
@@ -324,23 +356,36 @@ fn drive(
     mut tally: Tally,
 ) -> Result<RunSummary, RunError> {
     let started = Instant::now() - std::time::Duration::from_secs_f64(tally.wall_time_s);
+    let (cpu_before, cpu_started) = (tally.cpu_time_s, thread_cpu_time());
     let out = &options.out;
     let total = case.total_steps();
     let window = case.analysis.window_steps;
     let mut checkpoints = Checkpointer::new(case, out);
+    let mut stopper = Stopper::new(case);
+    let mut stop_reason = StopReason::Duration;
     let progress = options.progress.as_deref().unwrap_or(&());
+    if case.output.step_cost {
+        sim.measure_cost(true);
+    }
     for step in sim.steps() + 1..=total {
         match sim.step() {
             Ok(obs) => {
                 tally.iterations_sum += obs.coupling_iterations;
                 tally.iterations_max = tally.iterations_max.max(obs.coupling_iterations);
                 recorder.record(&obs, step, case.output.timeseries_every)?;
-                snapshots.record(&sim, step)?;
-                if step + window > total {
-                    recorder.window(&obs, sim.nodes().1);
+                let (_, y, _, _) = sim.nodes();
+                recorder.history.push(step, &obs, y[y.len() - 1]);
+                let stopping = stopper.decide(step, &recorder.history, &mut tally.steady_checks);
+                match stopping {
+                    Some(_) => snapshots.record_last(&sim, step)?,
+                    None => snapshots.record(&sim, step)?,
                 }
                 recorder.last = Some(obs);
                 progress.step(step, total, &obs);
+                if let Some(reason) = stopping {
+                    stop_reason = reason;
+                    break;
+                }
             }
             Err(error) => {
                 progress.finish();
@@ -356,6 +401,7 @@ fn drive(
         let stop = control.stop.as_ref().is_some_and(|f| f.load(Ordering::SeqCst));
         if step < total && (stop || checkpoints.due(step)) {
             tally.wall_time_s = started.elapsed().as_secs_f64();
+            tally.cpu_time_s = cpu_since(cpu_before, cpu_started);
             let path = checkpoints.write(&sim, &mut recorder, &tally)?;
             if stop {
                 progress.finish();
@@ -373,11 +419,20 @@ fn drive(
     progress.finish();
     recorder.csv.finish()?;
     snapshots.finish()?;
-    let w: WindowSummary = summarise_window(&recorder.v_par, &recorder.tail, case.numerics.dt);
+    let steps = sim.steps();
+    let h = &recorder.history;
+    let last_window = |series: &[f64]| h.unrolled_last(series, window);
+    let w: WindowSummary = summarise_window(&last_window(&h.v_par), &last_window(&h.tail), case.numerics.dt);
     let heave = &case.actuation.heave;
-    let rig: Option<HeaveResponse> = (case.actuation.kind == crate::config::ActuationKind::Heave
-        && heave.amplitude > 0.0)
-        .then(|| heave_response(&recorder.tail_y, heave.amplitude, heave.frequency, case.numerics.dt));
+    let rig: Option<HeaveResponse> =
+        (case.actuation.kind == crate::config::ActuationKind::Heave && heave.amplitude > 0.0).then(|| {
+            heave_response(
+                &last_window(&h.tail_y),
+                heave.amplitude,
+                heave.frequency,
+                case.numerics.dt,
+            )
+        });
     let t1 = 1.0 / case.analysis.first_natural_frequency;
     let steady_tol = (0.05 * w.mean_velocity.abs()).max(1e-4);
     let summary = RunSummary {
@@ -389,14 +444,18 @@ fn drive(
         period_over_t1: w.period_s / t1,
         tail_amplitude_m: w.tail_amplitude_m,
         window_steps: window,
-        steps: total,
+        steps,
+        stop_reason,
+        stopped_at_s: sim.time(),
         wake_particles: sim.fluid().wake().len(),
         wake_removed_particles: sim.fluid().far_wake().removed_count(),
         wake_removed_circulation: sim.fluid().far_wake().removed_circulation(),
         wake_reflections: sim.fluid().reflections(),
         wake_absorbed: sim.fluid().absorbed().0,
         wall_time_s: started.elapsed().as_secs_f64(),
-        coupling_iterations_mean: tally.iterations_sum as f64 / total.max(1) as f64,
+        cpu_time_s: cpu_since(cpu_before, cpu_started),
+        phase_wall_time: sim.step_cost(),
+        coupling_iterations_mean: tally.iterations_sum as f64 / steps.max(1) as f64,
         coupling_iterations_max: tally.iterations_max,
         delay_over_t1: (case.actuation.kind == crate::config::ActuationKind::Feedback)
             .then(|| case.actuation.feedback.delay / t1),
@@ -411,6 +470,12 @@ fn drive(
     Ok(summary)
 }
 
+/// `before` (s, the CPU time of earlier segments) plus the thread's CPU time since `started` (s); `None` if
+/// either is unknown.
+fn cpu_since(before: Option<f64>, started: Option<f64>) -> Option<f64> {
+    Some(before? + (thread_cpu_time()? - started?))
+}
+
 /// Counters of the whole run carried across checkpoints.
 #[derive(Debug, Clone, Default)]
 struct Tally {
@@ -418,6 +483,77 @@ struct Tally {
     iterations_max: usize,
     /// Wall time of the run so far, all segments (s).
     wall_time_s: f64,
+    /// CPU time of the stepping thread so far, all segments (s); `None` if unknown.
+    cpu_time_s: Option<f64>,
+    /// Consecutive checks of the quasi-steady rule so far at which the two windows agreed.
+    steady_checks: usize,
+}
+
+/// Consecutive checks at which the last two analysis windows must agree for the quasi-steady rule to end
+/// a run: one agreement of a signal that still wanders (a beat whose amplitude still rings, say) can be
+/// chance, two an eighth of a window apart much less so.
+pub const STEADY_CHECKS: usize = 2;
+
+/// Applies the case's stopping rule ([`StopRule`]) to the history after each step.
+struct Stopper {
+    rule: StopRule,
+    window: usize,
+    every: usize,
+    dt: f64,
+    steady_tolerance: f64,
+    /// The at-rest limits: speed (m/s) and tail displacement (m).
+    rest_limits: [f64; 2],
+    /// The two windows of a series, oldest first, for the tests (allocated once).
+    scratch: [Vec<f64>; 2],
+}
+
+impl Stopper {
+    fn new(case: &Case) -> Self {
+        let window = case.analysis.window_steps;
+        let n = &case.numerics;
+        let length = case.structure.length;
+        let scratch = match n.stop {
+            StopRule::Duration => [Vec::new(), Vec::new()],
+            StopRule::QuasiSteady => [Vec::with_capacity(2 * window), Vec::with_capacity(2 * window)],
+        };
+        Stopper {
+            rule: n.stop,
+            window,
+            every: StopRule::check_every(window),
+            dt: n.dt,
+            steady_tolerance: n.steady_tolerance,
+            rest_limits: [
+                n.rest_tolerance * length * case.analysis.first_natural_frequency,
+                n.rest_tolerance * length,
+            ],
+            scratch,
+        }
+    }
+
+    /// Whether the rule ends the run after step `step`, and why; `None` to go on (the duration ends the
+    /// run by the loop's end). `steady_checks` counts the consecutive checks at which the windows agreed.
+    fn decide(&mut self, step: usize, history: &History, steady_checks: &mut usize) -> Option<StopReason> {
+        if self.rule == StopRule::Duration || !step.is_multiple_of(self.every) || step < self.window {
+            return None;
+        }
+        let w = self.window;
+        let [a, b] = &mut self.scratch;
+        history.unroll_last_into(&history.speed, w, a);
+        history.unroll_last_into(&history.tail, w, b);
+        if at_rest(a, b, self.rest_limits[0], self.rest_limits[1]) {
+            return Some(StopReason::AtRest);
+        }
+        if step < 2 * w {
+            return None;
+        }
+        history.unroll_last_into(&history.v_par, 2 * w, a);
+        history.unroll_last_into(&history.tail, 2 * w, b);
+        match windows_agree(&a[..w], &b[..w], &a[w..], &b[w..], self.dt, self.steady_tolerance) {
+            true => *steady_checks += 1,
+            false => *steady_checks = 0,
+        }
+        (*steady_checks >= STEADY_CHECKS).then_some(StopReason::QuasiSteady)
+    }
 }
 
 /// What a checkpoint of a run holds ([`crate::checkpoint`]): the simulation's state and the recorder's.
@@ -430,7 +566,8 @@ pub struct RunState {
 }
 
 /// The run recorder's state, as plain data ([`crate::state`]): where `timeseries.csv` stood (so a resumed run
-/// can check and continue it), the analysis-window samples so far and the run's counters.
+/// can check and continue it), the samples of the last steps the analysis and the stopping rule need
+/// ([`History`], oldest first) and the run's counters.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RecorderState {
     /// Bytes of `timeseries.csv` written, the header included.
@@ -439,18 +576,24 @@ pub struct RecorderState {
     pub timeseries_rows: u64,
     /// FNV-1a 64 of those bytes ([`crate::io::fnv1a`]).
     pub timeseries_hash: u64,
-    /// Swimming velocity V_par of the window's steps so far (m/s).
-    pub window_v_par: Vec<f64>,
-    /// Lateral tail displacement of the window's steps so far (m).
-    pub window_tail: Vec<f64>,
-    /// Absolute tail y of the window's steps so far (m), for the heave rig.
-    pub window_tail_y: Vec<f64>,
+    /// Swimming velocity V_par of the recorded steps, oldest first (m/s).
+    pub history_v_par: Vec<f64>,
+    /// Lateral tail displacement of the recorded steps (m).
+    pub history_tail: Vec<f64>,
+    /// Absolute tail y of the recorded steps (m), for the heave rig.
+    pub history_tail_y: Vec<f64>,
+    /// Swimming speed |V| of the recorded steps (m/s), for the at-rest test.
+    pub history_speed: Vec<f64>,
     /// Sum of the coupling iterations over the steps taken.
     pub iterations_sum: usize,
     /// Their maximum.
     pub iterations_max: usize,
     /// Wall time of the run so far, all segments (s).
     pub wall_time_s: f64,
+    /// CPU time of the stepping thread so far, all segments (s); `None` if unknown.
+    pub cpu_time_s: Option<f64>,
+    /// Consecutive checks of the quasi-steady rule so far at which the two windows agreed.
+    pub steady_checks: usize,
 }
 
 impl RecorderState {
@@ -460,12 +603,15 @@ impl RecorderState {
             timeseries_bytes: at.bytes,
             timeseries_rows: at.rows,
             timeseries_hash: at.hash,
-            window_v_par: rec.v_par.clone(),
-            window_tail: rec.tail.clone(),
-            window_tail_y: rec.tail_y.clone(),
+            history_v_par: rec.history.unrolled(&rec.history.v_par),
+            history_tail: rec.history.unrolled(&rec.history.tail),
+            history_tail_y: rec.history.unrolled(&rec.history.tail_y),
+            history_speed: rec.history.unrolled(&rec.history.speed),
             iterations_sum: tally.iterations_sum,
             iterations_max: tally.iterations_max,
             wall_time_s: tally.wall_time_s,
+            cpu_time_s: tally.cpu_time_s,
+            steady_checks: tally.steady_checks,
         }
     }
 }
@@ -575,24 +721,19 @@ fn write_failure(out: &Path, e: &SimError, sim: &Simulation, last: Option<&Obser
     io::write_atomic(&out.join("failure.json"), json.as_bytes())
 }
 
-/// The time series file and the analysis window's samples.
+/// The time series file and the samples of the last steps.
 struct Recorder {
     csv: CsvWriter,
-    v_par: Vec<f64>,
-    tail: Vec<f64>,
-    /// The tail node's absolute y (m), for the heave rig's amplitude ratio.
-    tail_y: Vec<f64>,
+    history: History,
     /// The last observation, for `failure.json`.
     last: Option<Observation>,
 }
 
 impl Recorder {
-    fn new(path: &Path, window: usize) -> Result<Self, OutputError> {
+    fn new(path: &Path, case: &Case) -> Result<Self, OutputError> {
         Ok(Recorder {
             csv: CsvWriter::create(path, &TIMESERIES_COLUMNS)?,
-            v_par: Vec::with_capacity(window),
-            tail: Vec::with_capacity(window),
-            tail_y: Vec::with_capacity(window),
+            history: History::new(case),
             last: None,
         })
     }
@@ -613,12 +754,114 @@ impl Recorder {
             o.coupling_iterations as f64,
         ])
     }
+}
 
-    /// Records a step of the analysis window; `y` are the node y positions (m), head first.
-    fn window(&mut self, o: &Observation, y: &[f64]) {
-        self.v_par.push(o.v_par);
-        self.tail.push(o.tail_lateral);
-        self.tail_y.push(y[y.len() - 1]);
+/// The per-step samples of the last steps that the analysis window and the stopping rule need, in rings
+/// (so a step allocates nothing): with `numerics.stop = "duration"` the analysis window, recorded over the
+/// run's last `analysis.window_steps` steps as before; with `"quasi-steady"` the last two windows, recorded
+/// from the first step.
+struct History {
+    /// Samples kept per series.
+    capacity: usize,
+    /// The first step recorded.
+    first_step: usize,
+    /// V_par (m/s).
+    v_par: Vec<f64>,
+    /// The tail's lateral displacement (m).
+    tail: Vec<f64>,
+    /// The tail node's absolute y (m), for the heave rig's amplitude ratio.
+    tail_y: Vec<f64>,
+    /// The swimming speed |V| (m/s).
+    speed: Vec<f64>,
+    /// Where the next sample goes once the rings are full: the oldest.
+    next: usize,
+}
+
+impl History {
+    fn new(case: &Case) -> Self {
+        let window = case.analysis.window_steps;
+        let (capacity, first_step) = match case.numerics.stop {
+            StopRule::Duration => (window, (case.total_steps() + 1).saturating_sub(window).max(1)),
+            StopRule::QuasiSteady => (2 * window, 1),
+        };
+        let ring = || Vec::with_capacity(capacity);
+        History {
+            capacity,
+            first_step,
+            v_par: ring(),
+            tail: ring(),
+            tail_y: ring(),
+            speed: ring(),
+            next: 0,
+        }
+    }
+
+    /// Samples recorded after `steps` steps.
+    fn expected_len(&self, steps: usize) -> usize {
+        (steps + 1).saturating_sub(self.first_step).min(self.capacity)
+    }
+
+    /// Records step `step` with its observation and the tail node's absolute y (m), if it is one to keep.
+    fn push(&mut self, step: usize, o: &Observation, tail_y: f64) {
+        if step < self.first_step {
+            return;
+        }
+        let speed = o.v_par.hypot(o.v_perp);
+        let samples = [o.v_par, o.tail_lateral, tail_y, speed];
+        let filling = self.v_par.len() < self.capacity;
+        let series = [&mut self.v_par, &mut self.tail, &mut self.tail_y, &mut self.speed];
+        if filling {
+            for (s, v) in series.into_iter().zip(samples) {
+                s.push(v);
+            }
+        } else {
+            for (s, v) in series.into_iter().zip(samples) {
+                s[self.next] = v;
+            }
+            self.next = (self.next + 1) % self.capacity;
+        }
+    }
+
+    /// The last `n` samples of `series` (one of this history's), oldest first, into `out`.
+    fn unroll_last_into(&self, series: &[f64], n: usize, out: &mut Vec<f64>) {
+        let (newer, older) = series.split_at(self.next);
+        out.clear();
+        out.extend(older.iter().chain(newer).skip(series.len().saturating_sub(n)));
+    }
+
+    /// The last `n` samples of `series`, oldest first.
+    fn unrolled_last(&self, series: &[f64], n: usize) -> Vec<f64> {
+        let mut out = Vec::with_capacity(n.min(series.len()));
+        self.unroll_last_into(series, n, &mut out);
+        out
+    }
+
+    /// All samples of `series`, oldest first.
+    fn unrolled(&self, series: &[f64]) -> Vec<f64> {
+        self.unrolled_last(series, series.len())
+    }
+
+    /// Puts back the samples of a checkpoint after `steps` steps: as many as the run recorded by then.
+    fn restore(&mut self, saved: &RecorderState, steps: usize) -> Result<(), StateMismatch> {
+        let expected = self.expected_len(steps);
+        let cap = self.capacity;
+        for (field, dst, src) in [
+            ("recorder.history_v_par", &mut self.v_par, &saved.history_v_par),
+            ("recorder.history_tail", &mut self.tail, &saved.history_tail),
+            ("recorder.history_tail_y", &mut self.tail_y, &saved.history_tail_y),
+            ("recorder.history_speed", &mut self.speed, &saved.history_speed),
+        ] {
+            copy_at_most(field, dst, src, cap)?;
+            if src.len() != expected {
+                return Err(StateMismatch::Length {
+                    field,
+                    found: src.len(),
+                    expected,
+                });
+            }
+        }
+        self.next = 0;
+        Ok(())
     }
 }
 

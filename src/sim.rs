@@ -5,6 +5,7 @@ use crate::Case;
 use crate::actuation::{Actuator, ActuatorState, CaseActuator, Shape, SplineCurvature};
 use crate::analysis::{BodyFrame, mean_velocity};
 use crate::beam::{Beam, BeamError, BeamState};
+use crate::cost::{PhaseTimer, StepCost};
 use crate::coupling::{Body, Coupler, CouplerState, CouplingError, CouplingParams, FrictionDrag};
 use crate::fluid::{FluidParams, FluidState, PanelMethod};
 
@@ -134,6 +135,17 @@ pub struct Simulation {
     last_iterations: usize,
     /// Energy bound of a passive body in still fluid (J per unit span), with its initial energy.
     energy_limit: Option<(f64, f64)>,
+    /// The wall time of the step's phases, when measured ([`Simulation::measure_cost`]).
+    timers: StepTimers,
+}
+
+/// The simulation's own phase timers; the coupler and the fluid time theirs.
+#[derive(Debug, Clone, Copy, Default)]
+struct StepTimers {
+    steps: usize,
+    step: PhaseTimer,
+    near_body: PhaseTimer,
+    commit: PhaseTimer,
 }
 
 impl Simulation {
@@ -159,6 +171,7 @@ impl Simulation {
             step: 0,
             last_iterations: 0,
             energy_limit: None,
+            timers: StepTimers::default(),
         };
         sim.body.fill_from(sim.beam.state());
         sim.actuator = CaseActuator::from_case(
@@ -213,6 +226,44 @@ impl Simulation {
     /// Replaces the coupling controls (e.g. to switch the added-mass operator off in a test).
     pub fn set_coupling(&mut self, params: CouplingParams) {
         self.coupler = Coupler::new(params, self.beam.nodes());
+        self.coupler.measure_time(self.timers.step.is_on());
+    }
+
+    /// Starts measuring (from zero) or stops measuring the wall time of the phases of the following steps
+    /// ([`Simulation::step_cost`]). Measuring allocates nothing; it reads the clock about twice per coupling
+    /// iteration and phase ([`crate::cost`]).
+    pub fn measure_cost(&mut self, on: bool) {
+        self.timers = StepTimers {
+            steps: 0,
+            step: PhaseTimer::new(on),
+            near_body: PhaseTimer::new(on),
+            commit: PhaseTimer::new(on),
+        };
+        self.coupler.measure_time(on);
+        self.fluid.measure_wake_at_body_time(on);
+    }
+
+    /// The wall time of the phases of the steps taken since [`Simulation::measure_cost`] switched it on;
+    /// `None` when it is off.
+    pub fn step_cost(&self) -> Option<StepCost> {
+        let t = &self.timers;
+        if !t.step.is_on() {
+            return None;
+        }
+        let (structure_s, fluid_s) = self.coupler.solve_times();
+        let wake_at_body_s = self.fluid.wake_at_body_time();
+        let mut cost = StepCost {
+            steps: t.steps,
+            step_s: t.step.seconds(),
+            structure_s,
+            wake_at_body_s,
+            panel_system_s: fluid_s - wake_at_body_s,
+            wake_near_body_s: t.near_body.seconds(),
+            commit_s: t.commit.seconds(),
+            other_s: 0.0,
+        };
+        cost.other_s = cost.step_s - (cost.structure_s + fluid_s + cost.wake_near_body_s + cost.commit_s);
+        Some(cost)
     }
 
     /// The case being run.
@@ -260,14 +311,22 @@ impl Simulation {
     ///    absorbed particles and managing the far wake ([`PanelMethod::commit`]);
     /// 5. record: the step counts, the committed state is checked, the actuator records the shape.
     pub fn step(&mut self) -> Result<Observation, SimError> {
+        let timed_step = self.timers.step.start();
         let next = self.step + 1;
         let t_new = next as f64 * self.case.numerics.dt;
         let head = self.actuate(next, t_new);
         let iterations = self.couple(next, t_new, head)?;
+        let timed = self.timers.near_body.start();
         self.settle_wake_near_body(next)?;
+        self.timers.near_body.stop(timed);
+        let timed = self.timers.commit.start();
         self.beam.commit();
         self.fluid.commit();
-        self.record(next, iterations)
+        self.timers.commit.stop(timed);
+        let observation = self.record(next, iterations)?;
+        self.timers.step.stop(timed_step);
+        self.timers.steps += 1;
+        Ok(observation)
     }
 
     /// Phase 1: the active moment of step `step` at `t_new` (s) into `self.moment`, from the committed

@@ -1,9 +1,12 @@
 //! Analysis of a run: the body frame and swimming velocity (the crate docs' conventions), and window
-//! statistics by FFT (mean forward velocity, dominant frequency, amplitude). Reused by `run` and by sweeps.
+//! statistics by FFT (mean forward velocity, dominant frequency, amplitude), and the tests of the
+//! quasi-steady stopping rule (`stopping.rs`). Reused by `run` and by sweeps.
 
 mod spectrum;
+mod stopping;
 
 pub use spectrum::{Spectrum, dominant_frequency};
+pub use stopping::{MIN_PERIODS, at_rest, windows_agree};
 
 /// The body's mean frame: centroid of the nodes and the mean orientation.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -17,7 +17,7 @@ mod validate;
 pub use merge::{default_table, merge_into};
 pub use sections::{
     Actuation, ActuationKind, Analysis, Feedback, Fluid, Health, Heave, Initial, KernelKind, LinearSolver, LoadModel,
-    Numerics, Output, Plate, PlateMotion, Shedding, Structure, Summation, Wake, Wave,
+    Numerics, Output, Plate, PlateMotion, Shedding, StopRule, Structure, Summation, Wake, Wave,
 };
 
 use merge::{parse_table, reject_unknown_keys};

@@ -221,8 +221,21 @@ pub struct Initial {
 pub struct Numerics {
     /// Time step (s).
     pub dt: f64,
-    /// Simulated time at which the run stops (s).
+    /// Simulated time at which the run stops (s); with `stop = "quasi-steady"` the longest it may run.
     pub duration: f64,
+    /// When the run ends: at `duration`, or as soon as the analysis window is quasi-steady or the body at
+    /// rest ([`StopRule`]).
+    pub stop: StopRule,
+    /// `stop = "quasi-steady"`: how closely the last analysis window and the one before must agree, relative
+    /// to the signal (dimensionless, in (0, 1)): V-bar within this times the RMS of V_par over both windows,
+    /// the tail's dominant frequency (at least [`crate::analysis::MIN_PERIODS`] periods in each window) and
+    /// its amplitude each within this times the larger of the two ([`crate::analysis::windows_agree`]).
+    pub steady_tolerance: f64,
+    /// `stop = "quasi-steady"`: the body is at rest when, over the whole last analysis window, its speed |V|
+    /// stays below this times L F1 and its tail's lateral displacement below this times L, neither growing
+    /// from the window's first half to its second (dimensionless, in (0, 1); F1 =
+    /// `analysis.first_natural_frequency`).
+    pub rest_tolerance: f64,
     /// Bossak alpha_B, in [-1/3, 0].
     pub bossak_alpha: f64,
     /// Structural Newton tolerance (residual relative to the load scale).
@@ -233,6 +246,28 @@ pub struct Numerics {
     pub coupling_tolerance: f64,
     /// Fluid–structure coupling iteration limit.
     pub coupling_max_iterations: usize,
+}
+
+/// When a run ends (`numerics.stop`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum StopRule {
+    /// At `numerics.duration`.
+    Duration,
+    /// At the check (every [`StopRule::check_every`] steps) at which the last analysis window and the one
+    /// before agree within `numerics.steady_tolerance` for the second time in a row (the paper's "until a
+    /// quasi-steady state is achieved"; [`crate::run::STEADY_CHECKS`]), or at which the body is at rest over
+    /// the last window (`numerics.rest_tolerance`); at `numerics.duration` at the latest.
+    QuasiSteady,
+}
+
+impl StopRule {
+    /// Steps between two checks of the quasi-steady rule for an analysis window of `window_steps` steps: an
+    /// eighth of the window, so a run stops at most an eighth of a window after it became steady, and the
+    /// checks (two FFTs of a window each) cost next to nothing against the steps between them.
+    pub fn check_every(window_steps: usize) -> usize {
+        (window_steps / 8).max(1)
+    }
 }
 
 /// Post-processing of a run.
@@ -266,6 +301,9 @@ pub struct Output {
     pub checkpoint_every: usize,
     /// Write a checkpoint when this much wall-clock time passed since the last one (s; 0: not on a clock).
     pub checkpoint_interval: f64,
+    /// Measure the wall time of each step's phases on the stepping thread ([`crate::cost::StepCost`]) and
+    /// write it into `summary.json` as `phase_wall_time`.
+    pub step_cost: bool,
 }
 
 /// What a run watches each step; a breach stops it with a diagnostic (`failure.json`).

@@ -1,7 +1,7 @@
 //! Validation: every key of a [`Case`] against its allowed range, grouped by section in the order of the case
 //! file, all violations reported together as `key = value: rule (unit)`.
 
-use super::{ActuationKind, Case, ConfigError, MAX_STEPS, Violation, whole_steps};
+use super::{ActuationKind, Case, ConfigError, MAX_STEPS, StopRule, Violation, whole_steps};
 use std::fmt;
 
 impl Case {
@@ -136,6 +136,32 @@ impl Case {
                 self.analysis.window_steps,
                 self.analysis.window_steps <= steps,
                 format!("must not exceed the run's {steps} steps (numerics.duration / numerics.dt)"),
+            );
+        }
+        c.rule(
+            "numerics.steady_tolerance",
+            n.steady_tolerance,
+            n.steady_tolerance > 0.0 && n.steady_tolerance < 1.0,
+            "must be in (0, 1) (relative agreement of two analysis windows, dimensionless)".to_string(),
+        );
+        c.rule(
+            "numerics.rest_tolerance",
+            n.rest_tolerance,
+            n.rest_tolerance > 0.0 && n.rest_tolerance < 1.0,
+            "must be in (0, 1) (speed over L F1 and tail displacement over L, dimensionless)".to_string(),
+        );
+        if n.stop == StopRule::QuasiSteady && n.dt > 0.0 && n.duration.is_finite() && n.duration >= n.dt {
+            let window = self.analysis.window_steps;
+            c.rule(
+                "numerics.duration",
+                n.duration,
+                self.total_steps() >= window.saturating_mul(2),
+                format!(
+                    "with numerics.stop = \"quasi-steady\" must hold two analysis windows to compare, \
+                     2 analysis.window_steps = {} steps of numerics.dt, {} (s); or use numerics.stop = \"duration\"",
+                    window.saturating_mul(2),
+                    fmt_g(window as f64 * 2.0 * n.dt)
+                ),
             );
         }
         c.positive(

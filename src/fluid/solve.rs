@@ -7,6 +7,7 @@ use super::{
     point_vortex, shedding,
 };
 use crate::config::LinearSolver;
+use crate::cost::PhaseTimer;
 use crate::fluid::linear::{DenseLu, NewtonInverse};
 use crate::wake::BodyNodes;
 use nalgebra::{DMatrix, DVector};
@@ -82,6 +83,8 @@ pub(super) struct Workspace {
     /// The inverse of `a` (Newton solver).
     pub(super) inv: DMatrix<f64>,
     newton: NewtonInverse,
+    /// Wall time of the trial wake's evaluation at the collocation points, when measured.
+    wake_at_body_time: PhaseTimer,
 }
 
 impl Workspace {
@@ -110,6 +113,7 @@ impl Workspace {
             lu: DenseLu::new(m),
             inv: DMatrix::zeros(m, m),
             newton: NewtonInverse::new(m),
+            wake_at_body_time: PhaseTimer::default(),
         }
     }
 
@@ -185,6 +189,18 @@ impl Workspace {
 }
 
 impl PanelMethod {
+    /// Starts measuring (from zero) or stops measuring the wall time of the trial wake's evaluation at the
+    /// collocation points in [`PanelMethod::solve`].
+    pub fn measure_wake_at_body_time(&mut self, on: bool) {
+        self.work.wake_at_body_time = PhaseTimer::new(on);
+    }
+
+    /// Wall time (s) of the trial wake's evaluation at the collocation points since
+    /// [`PanelMethod::measure_wake_at_body_time`] (0 if off).
+    pub fn wake_at_body_time(&self) -> f64 {
+        self.work.wake_at_body_time.seconds()
+    }
+
     /// `start`'s flow: the potential flow of the body's motion with zero net circulation and no Kutta
     /// condition (the geometry already computed), taken as the committed state at `t` (s).
     pub(super) fn initial_flow(&mut self, t: f64, body: &BodyKinematics) -> Result<(), FluidError> {
@@ -262,7 +278,9 @@ impl PanelMethod {
         // Wake velocity at the collocation points (trial wake at t_new).
         w.uw.fill(0.0);
         w.vw.fill(0.0);
+        let timed = w.wake_at_body_time.start();
         self.wake.add_trial_velocity(&w.cx, &w.cy, &mut w.uw, &mut w.vw);
+        w.wake_at_body_time.stop(timed);
 
         let kernel = self.p.kernel;
         for j in 0..n {

@@ -177,6 +177,15 @@ impl SnapshotRecorder {
         a.write(sim, step, with_wake)
     }
 
+    /// Takes the last snapshot, with the wake, after step `step` of a run that ends before the step count
+    /// it was created for (a stopping rule ended it); call it instead of [`SnapshotRecorder::record`].
+    pub fn record_last(&mut self, sim: &Simulation, step: usize) -> Result<(), OutputError> {
+        match self.inner.as_mut() {
+            Some(a) => a.write(sim, step, true),
+            None => Ok(()),
+        }
+    }
+
     /// Closes the index and the ParaView collection (also after a failed run, keeping what was written).
     pub fn finish(self) -> Result<(), OutputError> {
         let Some(a) = self.inner else { return Ok(()) };

@@ -63,8 +63,8 @@ pub enum PointOutcome {
     Failed(String),
 }
 
-/// Summary fields copied into `results.csv`.
-const RESULT_FIELDS: [&str; 11] = [
+/// Summary fields copied into `results.csv` (a text field such as `stop_reason` without quotes).
+const RESULT_FIELDS: [&str; 14] = [
     "mean_velocity",
     "frequency_hz",
     "period_s",
@@ -75,7 +75,10 @@ const RESULT_FIELDS: [&str; 11] = [
     "quasi_steady",
     "coupling_iterations_mean",
     "steps",
+    "stop_reason",
+    "stopped_at_s",
     "wall_time_s",
+    "cpu_time_s",
 ];
 
 /// Runs the missing points of `sweep` (or of its shard) and rebuilds `results.csv`.
@@ -212,8 +215,10 @@ pub fn collect(out: &Path) -> Result<usize, OutputError> {
         text.push_str(status);
         for f in RESULT_FIELDS {
             text.push(',');
-            if let Some(v) = summary.as_ref().map(|s| &s[f]).filter(|v| !v.is_null()) {
-                text.push_str(&v.to_string());
+            match summary.as_ref().map(|s| &s[f]) {
+                Some(serde_json::Value::String(v)) => text.push_str(v),
+                Some(v) if !v.is_null() => text.push_str(&v.to_string()),
+                _ => {}
             }
         }
         text.push('\n');
