@@ -59,6 +59,28 @@ fn a_window_longer_than_the_run_is_refused() {
 }
 
 #[test]
+fn stopping_rule_values_are_refused_naming_the_key_the_value_and_what_is_allowed() {
+    let e = error_of("[numerics]\nstop = \"forever\"\n");
+    for part in ["numerics.stop", "forever", "duration", "quasi-steady"] {
+        assert!(e.contains(part), "missing {part} in {e}");
+    }
+    assert_eq!(
+        error_of("[numerics]\nsteady_tolerance = 0\n"),
+        "numerics.steady_tolerance = 0: must be in (0, 1) (relative agreement of two analysis windows, dimensionless)"
+    );
+    let e = error_of("[numerics]\nrest_tolerance = 1.5\n");
+    assert!(e.starts_with("numerics.rest_tolerance = 1.5: must be in (0, 1)"), "{e}");
+    // Two 2^14-step windows of 1.25 ms are 40.96 s: a 30 s maximum cannot hold them.
+    let e = error_of("[numerics]\nstop = \"quasi-steady\"\nduration = 30.0\n");
+    assert!(
+        e.starts_with("numerics.duration = 30: with numerics.stop = \"quasi-steady\" must hold two analysis windows"),
+        "{e}"
+    );
+    assert!(e.contains("32768 steps") && e.contains("40.96 (s)"), "{e}");
+    assert!(Case::from_toml_str("[numerics]\nstop = \"quasi-steady\"\nduration = 40.96\n", "t").is_ok());
+}
+
+#[test]
 fn out_of_range_values_are_all_reported_together() {
     let e = error_of("[numerics]\ndt = 0\nbossak_alpha = 0.5\n[structure]\nelements = 1\n");
     for key in [

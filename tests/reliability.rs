@@ -64,12 +64,15 @@ fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
-/// `summary.json` without its `wall_time_s` line, the one field that differs between runs.
+/// `summary.json` without its `wall_time_s` and `cpu_time_s` lines, the fields that differ between runs.
 fn summary_without_wall_time(dir: &Path) -> String {
     let text = std::fs::read_to_string(dir.join("summary.json")).unwrap();
-    assert!(text.contains("\"wall_time_s\""), "{text}");
+    assert!(
+        text.contains("\"wall_time_s\"") && text.contains("\"cpu_time_s\""),
+        "{text}"
+    );
     text.lines()
-        .filter(|l| !l.trim_start().starts_with("\"wall_time_s\""))
+        .filter(|l| !l.trim_start().starts_with("\"wall_time_s\"") && !l.trim_start().starts_with("\"cpu_time_s\""))
         .collect::<Vec<_>>()
         .join("\n")
 }

@@ -270,7 +270,7 @@ fn rig_amplitude_ratio_peaks_at_the_first_fluid_loaded_frequency() {
 
 /// A heave run stopped inside its analysis window (the tail y samples of the amplitude ratio are in the
 /// checkpoint) and resumed writes the same time series and summary as the uninterrupted run, bit for bit
-/// (wall time excepted).
+/// (wall and CPU time excepted).
 #[test]
 fn heave_run_resumed_inside_the_window_is_bit_identical() {
     let text = format!(
@@ -321,7 +321,7 @@ fn heave_run_resumed_inside_the_window_is_bit_identical() {
         std::fs::read_to_string(dir.join("summary.json"))
             .unwrap()
             .lines()
-            .filter(|l| !l.trim_start().starts_with("\"wall_time_s\""))
+            .filter(|l| !l.trim_start().starts_with("\"wall_time_s\"") && !l.trim_start().starts_with("\"cpu_time_s\""))
             .collect::<Vec<_>>()
             .join("\n")
     };

@@ -51,17 +51,18 @@ fn sweep(file: &Path, out: &Path, extra: &[&str]) {
     assert!(status.success());
 }
 
-/// results.csv without the wall-time column, which is the only figure that may differ between runs.
+/// results.csv without the wall-time and CPU-time columns, the only figures that may differ between runs.
 fn results(out: &Path) -> Vec<String> {
     let text = std::fs::read_to_string(out.join("results.csv")).unwrap();
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let wall = header.iter().position(|h| *h == "wall_time_s").unwrap();
+    let column = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let (wall, cpu) = (column("wall_time_s"), column("cpu_time_s"));
     std::iter::once(header.join(","))
         .chain(lines.map(|l| {
             l.split(',')
                 .enumerate()
-                .filter(|(i, _)| *i != wall)
+                .filter(|(i, _)| *i != wall && *i != cpu)
                 .map(|(_, v)| v)
                 .collect::<Vec<_>>()
                 .join(",")
