@@ -1,4 +1,4 @@
-//! What a run costs: the CPU time of the thread that steps it ([`thread_cpu_time`]) and, when asked
+//! What a run costs: the CPU time charged to it ([`run_cpu_time`]) and, when asked
 //! (`output.step_cost`), the wall time of each step's phases on that thread ([`StepCost`], filled through
 //! [`PhaseTimer`]s that the simulation, the coupler and the fluid hold). Nothing of the physics.
 //!
@@ -12,17 +12,33 @@ use std::time::Instant;
 /// CPU time of the calling thread (s) since it started, or `None` where the system does not tell.
 ///
 /// Read from the first field of Linux's `/proc/thread-self/schedstat`: the thread's time on a CPU in
-/// nanoseconds, user and system together. The thread's own time, not the process's: a sweep runs several
-/// points in one process, and the process's time would charge each with the others'. Nanoseconds, not the
-/// clock ticks of `/proc/thread-self/stat` (whose tick rate, `sysconf(_SC_CLK_TCK)`, needs libc, which the
-/// library does not depend on); the kernel brings the count up to date at its scheduler ticks, so it lags
-/// by at most one tick (a few ms). The work that rayon's other threads do for this thread (the wake's
-/// evaluation with more than one thread) is not in it: with `RAYON_NUM_THREADS=1` it is the run's whole
-/// CPU time.
+/// nanoseconds, user and system together. Nanoseconds, not the clock ticks of `/proc/thread-self/stat`
+/// (whose tick rate, `sysconf(_SC_CLK_TCK)`, needs libc, which the library does not depend on); the kernel
+/// brings the count up to date at its scheduler ticks, so it lags by at most one tick (a few ms).
 pub fn thread_cpu_time() -> Option<f64> {
     let text = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
     let nanoseconds: u64 = text.split_whitespace().next()?.parse().ok()?;
     Some(nanoseconds as f64 * 1e-9)
+}
+
+/// CPU time (s) charged to a run that steps on the calling thread, as a reading to subtract from a later
+/// one; `None` where the system does not tell ([`thread_cpu_time`]).
+///
+/// The thread's own time, and, when the thread is not one of rayon's workers (a run on a program's main
+/// thread, `swimfsi run`), also the time of the global pool's workers ([`rayon::broadcast`] reads each
+/// one's own): the run hands them its parallel wake evaluations and waits, so with `RAYON_NUM_THREADS=1`
+/// the parallel work is done on the pool's one worker, not on the caller. Not the process's time: a sweep
+/// runs several points at once on the workers of its pool, and the process's time would charge each with
+/// the others'; there a point is charged its worker's time, the parallel work other workers steal from it
+/// is charged to the points they run, and the points' times add up to the sweep's. Work that other users
+/// of the global pool give it during a run (two runs on two threads of one program) is charged to both.
+pub fn run_cpu_time() -> Option<f64> {
+    let own = thread_cpu_time()?;
+    if rayon::current_thread_index().is_some() {
+        return Some(own);
+    }
+    let workers: Vec<Option<f64>> = rayon::broadcast(|_| thread_cpu_time());
+    workers.into_iter().try_fold(own, |sum, worker| Some(sum + worker?))
 }
 
 /// Wall time (s) accumulated over the calls of one phase, when switched on.
@@ -160,6 +176,28 @@ mod tests {
         assert!(
             worked > 0.01 && worked < 0.3,
             "worked 0.2 s of wall, charged {worked} s of CPU"
+        );
+    }
+
+    #[test]
+    fn a_run_is_charged_the_work_it_hands_to_the_pool() {
+        let Some(before) = run_cpu_time() else { return };
+        let own_before = thread_cpu_time().unwrap();
+        // Work on a pool worker while this thread waits.
+        let start = Instant::now();
+        rayon::spawn(move || {
+            let mut x = 1.0f64;
+            while start.elapsed().as_secs_f64() < 0.2 {
+                x = std::hint::black_box((x * 1.000001).sin() + 1.0);
+            }
+        });
+        std::thread::sleep(std::time::Duration::from_millis(300));
+        let charged = run_cpu_time().unwrap() - before;
+        let own = thread_cpu_time().unwrap() - own_before;
+        assert!(own < 0.05, "this thread waited, yet used {own} s");
+        assert!(
+            charged > 0.01 + own,
+            "the pool worked about 0.2 s, the run was charged {charged} s"
         );
     }
 }

@@ -32,7 +32,7 @@ use crate::Case;
 use crate::analysis::{HeaveResponse, WindowSummary, at_rest, heave_response, summarise_window, windows_agree};
 use crate::checkpoint::{self, CheckpointError};
 use crate::config::StopRule;
-use crate::cost::{StepCost, thread_cpu_time};
+use crate::cost::{StepCost, run_cpu_time};
 use crate::io::CsvPosition;
 use crate::io::snapshot::SnapshotRecorder;
 use crate::io::{self, CsvWriter, OutputError};
@@ -172,9 +172,9 @@ pub struct RunSummary {
     /// `phase_wall_time` when measured) the fields in which two runs of the same case (or a resumed and an
     /// uninterrupted one) differ.
     pub wall_time_s: f64,
-    /// CPU time of the thread that ran it (s), all segments together ([`thread_cpu_time`]: the whole CPU
-    /// time of the run with `RAYON_NUM_THREADS=1`; with more threads the others' share of the wake is not in
-    /// it); `None` where the system does not tell.
+    /// CPU time charged to the run (s), all segments together ([`run_cpu_time`]: the stepping thread's and,
+    /// for a run not on a rayon worker, the global pool's; a sweep point's worker's own); `None` where the
+    /// system does not tell.
     pub cpu_time_s: Option<f64>,
     /// With `output.step_cost`: the wall time (not CPU time) of the step's phases on the stepping thread over
     /// the steps of this segment (of a resumed run: since the resume).
@@ -219,7 +219,7 @@ pub fn run_case_with(case: &Case, options: &RunOptions, control: &RunControl) ->
     io::prepare_output_dir(out, &RUN_FILES, options.force)?;
     io::write_atomic(&out.join("case.toml"), case.to_toml_string().as_bytes())?;
     let started = Instant::now();
-    let cpu_started = thread_cpu_time();
+    let cpu_started = run_cpu_time();
     let mut sim = Simulation::new(case).map_err(RunError::Setup)?;
     let mut recorder = Recorder::new(&out.join("timeseries.csv"), case)?;
     recorder.record(&sim.observe(), 0, case.output.timeseries_every)?;
@@ -356,7 +356,7 @@ fn drive(
     mut tally: Tally,
 ) -> Result<RunSummary, RunError> {
     let started = Instant::now() - std::time::Duration::from_secs_f64(tally.wall_time_s);
-    let (cpu_before, cpu_started) = (tally.cpu_time_s, thread_cpu_time());
+    let (cpu_before, cpu_started) = (tally.cpu_time_s, run_cpu_time());
     let out = &options.out;
     let total = case.total_steps();
     let window = case.analysis.window_steps;
@@ -470,10 +470,10 @@ fn drive(
     Ok(summary)
 }
 
-/// `before` (s, the CPU time of earlier segments) plus the thread's CPU time since `started` (s); `None` if
-/// either is unknown.
+/// `before` (s, the CPU time of earlier segments) plus the run's CPU time since the reading `started` (s);
+/// `None` if either is unknown.
 fn cpu_since(before: Option<f64>, started: Option<f64>) -> Option<f64> {
-    Some(before? + (thread_cpu_time()? - started?))
+    Some(before? + (run_cpu_time()? - started?))
 }
 
 /// Counters of the whole run carried across checkpoints.
@@ -483,7 +483,7 @@ struct Tally {
     iterations_max: usize,
     /// Wall time of the run so far, all segments (s).
     wall_time_s: f64,
-    /// CPU time of the stepping thread so far, all segments (s); `None` if unknown.
+    /// CPU time charged to the run so far, all segments (s); `None` if unknown.
     cpu_time_s: Option<f64>,
     /// Consecutive checks of the quasi-steady rule so far at which the two windows agreed.
     steady_checks: usize,
@@ -590,7 +590,7 @@ pub struct RecorderState {
     pub iterations_max: usize,
     /// Wall time of the run so far, all segments (s).
     pub wall_time_s: f64,
-    /// CPU time of the stepping thread so far, all segments (s); `None` if unknown.
+    /// CPU time charged to the run so far, all segments (s; [`run_cpu_time`]); `None` if unknown.
     pub cpu_time_s: Option<f64>,
     /// Consecutive checks of the quasi-steady rule so far at which the two windows agreed.
     pub steady_checks: usize,

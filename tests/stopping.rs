@@ -12,7 +12,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, OnceLock};
 use swimfsi::Case;
 use swimfsi::config::StopRule;
-use swimfsi::cost::thread_cpu_time;
+use swimfsi::cost::run_cpu_time;
 use swimfsi::run::{
     RunControl, RunError, RunOptions, RunProgress, RunState, RunSummary, StopReason, resume_run, run_case,
     run_case_with,
@@ -215,9 +215,9 @@ fn a_resumed_run_takes_the_uninterrupted_run_s_stopping_decision_and_adds_up_its
         progress: Some(Arc::new(StopAt { at, flag: flag.clone() })),
         ..run_options(&parts)
     };
-    let cpu_before = thread_cpu_time();
+    let cpu_before = run_cpu_time();
     let first = run_case_with(&rig, &options, &RunControl { stop: Some(flag) });
-    let cpu_first = thread_cpu_time();
+    let cpu_first = run_cpu_time();
     let checkpoint = match first {
         Err(RunError::Interrupted { step, checkpoint, .. }) => {
             assert_eq!(step, at);
@@ -228,7 +228,7 @@ fn a_resumed_run_takes_the_uninterrupted_run_s_stopping_decision_and_adds_up_its
     let saved = swimfsi::checkpoint::read::<RunState>(&checkpoint, swimfsi::checkpoint::case_hash(&rig)).unwrap();
     assert_eq!(saved.state.recorder.steady_checks, swimfsi::run::STEADY_CHECKS - 1);
     let resumed = resume_run(&run_options(&parts), &RunControl::default()).unwrap();
-    let cpu_after = thread_cpu_time();
+    let cpu_after = run_cpu_time();
 
     assert_eq!(resumed.stop_reason, StopReason::QuasiSteady);
     assert_eq!(resumed.steps, reference.steps);
@@ -239,7 +239,8 @@ fn a_resumed_run_takes_the_uninterrupted_run_s_stopping_decision_and_adds_up_its
     assert_eq!(summary_text(whole), summary_text(&parts));
 
     // CPU time: the checkpoint carries the first part's, the summary adds the second's, and nothing is
-    // counted twice (both parts ran on this thread).
+    // counted twice (read the same way around both parts here; work that tests running meanwhile give
+    // rayon's pool adds to both readings).
     if let (Some(before), Some(first), Some(after)) = (cpu_before, cpu_first, cpu_after) {
         let part1 = saved.state.recorder.cpu_time_s.unwrap();
         let total = resumed.cpu_time_s.unwrap();
