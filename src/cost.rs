@@ -2,9 +2,12 @@
 //! (`output.step_cost`), the wall time of each step's phases on that thread ([`StepCost`], filled through
 //! [`PhaseTimer`]s that the simulation, the coupler and the fluid hold). Nothing of the physics.
 //!
-//! A phase timer reads the monotonic clock ([`std::time::Instant`], a vDSO call of some 20-30 ns on Linux)
-//! at the start and end of its phase, about 50 reads per step of the default case (two per coupling
-//! iteration and phase), and allocates nothing. Switched off it costs one branch on an `Option`.
+//! A phase timer reads the monotonic clock ([`std::time::Instant`]) at the start and the end of its phase
+//! and allocates nothing: 3 timed phases per step and 3 per coupling iteration, about 34 per step of the
+//! default case (10.4 iterations). On the development machine (a virtual machine, where a start-stop pair
+//! costs 180 ns) that is about 6 us per step, 0.1% of the default case's 7.5 ms step at 2,000 steps;
+//! side by side over those 2,000 steps (CPU time, one thread) the difference was within the 15% noise of the
+//! shared machine. Switched off a timer costs one branch on an `Option`.
 
 use serde::Serialize;
 use std::time::Instant;

@@ -230,8 +230,8 @@ impl Simulation {
     }
 
     /// Starts measuring (from zero) or stops measuring the wall time of the phases of the following steps
-    /// ([`Simulation::step_cost`]). Measuring allocates nothing; it reads the clock about twice per coupling
-    /// iteration and phase ([`crate::cost`]).
+    /// ([`Simulation::step_cost`]). Measuring allocates nothing; it reads the clock twice per phase, six
+    /// times per coupling iteration ([`crate::cost`] states the overhead).
     pub fn measure_cost(&mut self, on: bool) {
         self.timers = StepTimers {
             steps: 0,
