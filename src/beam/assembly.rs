@@ -60,6 +60,7 @@ impl Beam {
         r.fill(0.0);
         if tangent {
             k.fill(0.0);
+            self.ws.step_factors = false;
         }
         let cv = match eval.dynamic {
             Some(d) => d.gamma / (d.beta * d.dt),

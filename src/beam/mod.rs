@@ -36,7 +36,10 @@
 //! M ((1 - alpha_B) a_{n+1} + alpha_B a_n) + F_int(q_{n+1}, v_{n+1}) + M_A (a_{n+1} - a_ref) = F_ext(t_{n+1})
 //!
 //! by Newton with the consistent tangent (1 - alpha_B) M / (beta dt^2) + M_A / (beta dt^2) + dF/dq +
-//! gamma / (beta dt) dF/dv, factorised by a dense in-place LU. The fluid added mass M_A (translational DOFs
+//! gamma / (beta dt) dF/dv, factorised by a dense in-place LU. The factors are a step's: the matrix of its
+//! first correction serves its later Newton iterations and the solves of its coupling iterations (modified
+//! Newton; the residual is always the current one, so only the path changes), and is refactored from the
+//! current tangent when a correction with it reduces the residual less than tenfold. The fluid added mass M_A (translational DOFs
 //! only) enters at full weight: it is part of the load at t_{n+1}, and vanishes when the coupling has
 //! converged (a_{n+1} = a_ref). A step whose Newton does not converge is solved once more from the same
 //! predictor with backtracking (a correction that raises the residual is halved until it lowers it, at most
@@ -111,6 +114,10 @@ pub enum BeamError {
 struct Workspace {
     /// Newton matrix, factorised in place.
     k: DMatrix<f64>,
+    /// Whether `k` holds the LU factors of a Newton matrix of the pending step (the same dt, loads of the
+    /// same step), which its later Newton iterations and coupling iterations reuse. Cleared when a new step
+    /// starts and whenever `k` is assembled anew.
+    step_factors: bool,
     /// Residual, then Newton correction.
     r: DVector<f64>,
     piv: Vec<usize>,
@@ -185,6 +192,7 @@ impl Beam {
             trial_dt: None,
             ws: Workspace {
                 k: DMatrix::zeros(n, n),
+                step_factors: false,
                 r: DVector::zeros(n),
                 piv: vec![0; n],
                 delta: DVector::zeros(n),

@@ -18,6 +18,10 @@ pub struct StepReport {
 /// Halvings of a Newton correction that raised the residual, at most, before it is taken as it is.
 const MAX_BACKTRACKS: usize = 8;
 
+/// The slowest residual reduction per Newton correction accepted from a step's reused matrix factors before
+/// they are refactored with the current tangent (dimensionless).
+const STALE_FACTORS_RATE: f64 = 0.1;
+
 /// Whether a residual that can no longer be reduced is acceptable: within a factor 1e3 of the tolerance.
 fn stalled_ok(res: f64, tol: f64) -> bool {
     res <= 1e3 * tol
@@ -58,6 +62,7 @@ impl Beam {
         let beta = 0.25 * (1.0 - alpha) * (1.0 - alpha);
         let d = Dyn { dt, alpha, beta, gamma };
         if self.trial_dt != Some(dt) {
+            self.ws.step_factors = false;
             // Predictor: the committed state carried forward at constant acceleration.
             let n = self.state.q.len();
             for i in 0..n {
@@ -96,6 +101,7 @@ impl Beam {
         match self.newton_from(eval, false) {
             Err(BeamError::NewtonNotConverged { iterations: first, .. }) if eval.dynamic.is_some() => {
                 self.ws.delta.copy_from(&self.ws.start);
+                self.ws.step_factors = false;
                 // Both attempts count: the report is the step's cost.
                 match self.newton_from(eval, true) {
                     Ok(mut report) => {
@@ -128,6 +134,8 @@ impl Beam {
         let mut it = 0;
         let mut at_round_off = false;
         let mut previous = f64::INFINITY;
+        // The residual the last correction started from (none yet in this solve).
+        let mut contracted_from = f64::INFINITY;
         loop {
             self.update_rates(eval);
             // Residual alone first: the tangent is assembled only when another correction is needed.
@@ -170,16 +178,26 @@ impl Beam {
                     residual: res,
                 });
             }
-            self.assemble(eval, true);
-            if eval.loads.head.is_some() {
-                for i in 0..3 {
-                    self.ws.k.row_mut(i).fill(0.0);
-                    self.ws.k.column_mut(i).fill(0.0);
-                    self.ws.k[(i, i)] = 1.0;
-                    self.ws.r[i] = 0.0;
+            // Modified Newton within a step: the matrix of the step's first correction serves its later
+            // Newton and coupling iterations (over a step the tangent moves by O(dt) against the inertia and
+            // added mass that dominate it), until a correction with it reduces the residual too slowly.
+            let stalled = res > STALE_FACTORS_RATE * contracted_from;
+            if !self.ws.step_factors || stalled {
+                self.assemble(eval, true);
+                if eval.loads.head.is_some() {
+                    for i in 0..3 {
+                        self.ws.k.row_mut(i).fill(0.0);
+                        self.ws.k.column_mut(i).fill(0.0);
+                        self.ws.k[(i, i)] = 1.0;
+                    }
                 }
+                lu::factor(&mut self.ws.k, &mut self.ws.piv).map_err(|dof| BeamError::SingularMatrix { dof })?;
+                self.ws.step_factors = eval.dynamic.is_some();
             }
-            lu::factor(&mut self.ws.k, &mut self.ws.piv).map_err(|dof| BeamError::SingularMatrix { dof })?;
+            if eval.loads.head.is_some() {
+                self.ws.r.rows_mut(0, 3).fill(0.0);
+            }
+            contracted_from = res;
             lu::solve(&self.ws.k, &self.ws.piv, &mut self.ws.r);
             self.ws.delta -= &self.ws.r;
             self.ws.step.copy_from(&self.ws.r);
