@@ -114,6 +114,20 @@ impl Body {
         }
     }
 
+    /// The node positions and velocities the beam `beam` would end a step `dt` (s) with if its nodal
+    /// accelerations were `interface` (m/s^2; x, y of nodes 0..=N interleaved), by its Newmark relations;
+    /// the head at `head` (x (m), y (m), theta (rad)) when it is prescribed.
+    pub fn fill_from_interface(&mut self, beam: &Beam, dt: f64, interface: &[f64], head: Option<[f64; 3]>) {
+        for i in 0..self.x.len() {
+            (self.x[i], self.u[i]) = beam.newmark_motion(dt, 3 * i, interface[2 * i]);
+            (self.y[i], self.v[i]) = beam.newmark_motion(dt, 3 * i + 1, interface[2 * i + 1]);
+        }
+        if let Some([x, y, _]) = head {
+            self.x[0] = x;
+            self.y[0] = y;
+        }
+    }
+
     /// The buffer as the fluid takes it.
     pub fn kinematics(&self) -> BodyKinematics<'_> {
         BodyKinematics {
@@ -125,13 +139,30 @@ impl Body {
     }
 }
 
+/// How the coupling iterations of a step choose the next interface accelerations.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum InterfaceAcceleration {
+    /// The structure's last answer as it is: the plain fixed-point loop.
+    None,
+    /// Interface quasi-Newton by inverse least squares (IQN-ILS, Degroote et al. 2009; Anderson mixing):
+    /// the next accelerations are the structure's last answer corrected by the inverse Jacobian of the
+    /// residual that the step's earlier iterations measured. Same fixed point, fewer iterations.
+    QuasiNewton,
+}
+
 /// Scratch memory of the coupled step, allocated once.
 pub struct Coupler {
     params: CouplingParams,
+    acceleration: InterfaceAcceleration,
     added_mass: DMatrix<f64>,
     /// Workspace of the added-mass computation, so a step allocates nothing.
     added_mass_solver: AddedMassSolver,
+    /// The interface accelerations the current fluid loads belong to (m/s^2; x, y of nodes 0..=N
+    /// interleaved): the added-mass term's reference.
     reference: Vec<f64>,
+    /// The structure's answer to them (m/s^2, same layout).
+    answer: Vec<f64>,
+    quasi_newton: QuasiNewton,
     /// Fluid loads of the last fluid solve (N): the first guess of the next step.
     fluid_fx: Vec<f64>,
     fluid_fy: Vec<f64>,
@@ -160,14 +191,29 @@ pub struct CoupledStep {
 }
 
 impl Coupler {
-    /// Scratch for a body of `nodes` nodes.
+    /// Scratch for a body of `nodes` nodes, iterating with [`InterfaceAcceleration::QuasiNewton`]; the
+    /// partitioned loop without the added mass (`params.use_added_mass = false`, there to show it diverging)
+    /// stays the plain loop.
     pub fn new(params: CouplingParams, nodes: usize) -> Self {
+        let acceleration = if params.use_added_mass {
+            InterfaceAcceleration::QuasiNewton
+        } else {
+            InterfaceAcceleration::None
+        };
+        Self::with_acceleration(params, nodes, acceleration)
+    }
+
+    /// Scratch for a body of `nodes` nodes, iterating with `acceleration`.
+    pub fn with_acceleration(params: CouplingParams, nodes: usize, acceleration: InterfaceAcceleration) -> Self {
         let z = || vec![0.0; nodes];
         Coupler {
             params,
+            acceleration,
             added_mass: DMatrix::zeros(2 * nodes, 2 * nodes),
             added_mass_solver: AddedMassSolver::new(nodes.max(3)),
             reference: vec![0.0; 2 * nodes],
+            answer: vec![0.0; 2 * nodes],
+            quasi_newton: QuasiNewton::new(2 * nodes, params.max_iterations),
             fluid_fx: z(),
             fluid_fy: z(),
             fx: z(),
@@ -190,7 +236,6 @@ impl Coupler {
         moment: &[f64],
         head: Option<[f64; 3]>,
     ) -> Result<CoupledStep, CouplingError> {
-        let n = beam.nodes();
         if self.params.use_added_mass {
             self.added_mass_of_committed_shape(body)?;
             // The discrete loads see a_{n+1} only through v_{n+1} = v* + gamma dt a_{n+1} inside the backward
@@ -201,13 +246,10 @@ impl Coupler {
             let gamma = 0.5 - beam.params().bossak_alpha;
             self.added_mass *= fluid.new_value_weight(dt) * gamma;
         }
-        let a = &beam.state().a;
-        for i in 0..n {
-            self.reference[2 * i] = a[3 * i];
-            self.reference[2 * i + 1] = a[3 * i + 1];
-        }
+        interface_of(&beam.state().a, &mut self.reference);
         self.fx.copy_from_slice(&self.fluid_fx);
         self.fy.copy_from_slice(&self.fluid_fy);
+        self.quasi_newton.clear();
         let mut report = CoupledStep::default();
         loop {
             report.iterations += 1;
@@ -217,15 +259,26 @@ impl Coupler {
             report.newton_iterations += s.newton_iterations;
 
             let trial = beam.trial();
-            body.fill_from(trial);
+            interface_of(&trial.a, &mut self.answer);
             let (mut change, mut size) = (0.0f64, 0.0f64);
-            for i in 0..n {
-                for d in 0..2 {
-                    let new = trial.a[3 * i + d];
-                    change = change.max((new - self.reference[2 * i + d]).abs());
-                    size = size.max(new.abs());
-                    self.reference[2 * i + d] = new;
-                }
+            for (new, old) in self.answer.iter().zip(&self.reference) {
+                change = change.max((new - old).abs());
+                size = size.max(new.abs());
+            }
+            // The acceleration scale floor keeps a body at rest from demanding relative accuracy of round-off.
+            report.residual = change / (size + 1e-6);
+            let last = !report.residual.is_finite()
+                || report.iterations >= self.params.max_iterations
+                || (report.residual <= self.params.tolerance && report.iterations > 1);
+
+            // The fluid solves for the motion of the next iterate; the last iteration's is the structure's
+            // answer, so that the fluid's trial is the beam's.
+            if last || self.acceleration == InterfaceAcceleration::None {
+                self.reference.copy_from_slice(&self.answer);
+                body.fill_from(trial);
+            } else {
+                self.quasi_newton.next(&mut self.reference, &self.answer);
+                body.fill_from_interface(beam, dt, &self.reference, head);
             }
             let loads = fluid.solve(t_new, dt, &body.kinematics())?;
             self.fx.copy_from_slice(&loads.fx);
@@ -233,9 +286,7 @@ impl Coupler {
             self.fluid_fx.copy_from_slice(&loads.fx);
             self.fluid_fy.copy_from_slice(&loads.fy);
 
-            // The acceleration scale floor keeps a body at rest from demanding relative accuracy of round-off.
-            report.residual = change / (size + 1e-6);
-            if !report.residual.is_finite() || report.iterations >= self.params.max_iterations {
+            if last {
                 if report.residual <= self.params.tolerance {
                     return Ok(report);
                 }
@@ -244,9 +295,6 @@ impl Coupler {
                     iterations: report.iterations,
                     residual: report.residual,
                 });
-            }
-            if report.residual <= self.params.tolerance && report.iterations > 1 {
-                return Ok(report);
             }
         }
     }
@@ -325,6 +373,156 @@ impl Coupler {
             self.fx[i] += total * w * frame.forward[0];
             self.fy[i] += total * w * frame.forward[1];
         }
+    }
+}
+
+/// The interface accelerations (m/s^2; x, y of nodes 0..=N interleaved) of the beam's DOF vector `a`
+/// (x, y, theta per node).
+fn interface_of(a: &nalgebra::DVector<f64>, interface: &mut [f64]) {
+    for (i, pair) in interface.chunks_exact_mut(2).enumerate() {
+        pair[0] = a[3 * i];
+        pair[1] = a[3 * i + 1];
+    }
+}
+
+/// IQN-ILS on the interface accelerations x: the fixed-point map H (structure under the fluid loads of x)
+/// has the residual r(x) = H(x) - x. From the differences of the step's residuals, V = [r_{i+1} - r_i], and
+/// of its answers, W = [H(x_{i+1}) - H(x_i)], the next iterate is x_{k+1} = H(x_k) + W c with c the
+/// least-squares solution of V c = -r_k: the residual's inverse Jacobian, known on the span of V, applied.
+/// The first iterate of a step (no differences yet) is H(x_0). Differences that are numerically dependent
+/// on newer ones are dropped (the QR filter), as is the oldest when the storage is full.
+struct QuasiNewton {
+    /// Columns 0..columns of V and W, oldest first.
+    v: DMatrix<f64>,
+    w: DMatrix<f64>,
+    columns: usize,
+    /// The last iteration's residual and answer, if any.
+    last_residual: Vec<f64>,
+    last_answer: Vec<f64>,
+    has_last: bool,
+    residual: Vec<f64>,
+    /// QR of V (newest column first): Q's columns and R, upper triangular.
+    q: DMatrix<f64>,
+    r: DMatrix<f64>,
+    /// The column of V (and W) behind each column of Q.
+    source: Vec<usize>,
+    /// Least-squares coefficients, in the order of Q's columns.
+    c: Vec<f64>,
+}
+
+/// A difference whose part orthogonal to the newer ones is below this fraction of its norm carries no new
+/// direction (it would only amplify round-off) and is dropped.
+const QR_FILTER: f64 = 1e-8;
+
+impl QuasiNewton {
+    /// Storage for interfaces of `size` values over at most `iterations` iterations a step.
+    fn new(size: usize, iterations: usize) -> Self {
+        let capacity = size.min(iterations).max(1);
+        QuasiNewton {
+            v: DMatrix::zeros(size, capacity),
+            w: DMatrix::zeros(size, capacity),
+            columns: 0,
+            last_residual: vec![0.0; size],
+            last_answer: vec![0.0; size],
+            has_last: false,
+            residual: vec![0.0; size],
+            q: DMatrix::zeros(size, capacity),
+            r: DMatrix::zeros(capacity, capacity),
+            source: vec![0; capacity],
+            c: vec![0.0; capacity],
+        }
+    }
+
+    /// Forgets the iterations of the last step.
+    fn clear(&mut self) {
+        self.columns = 0;
+        self.has_last = false;
+    }
+
+    /// From the iterate `x` and the structure's answer `answer` = H(x), the next iterate into `x`.
+    fn next(&mut self, x: &mut [f64], answer: &[f64]) {
+        for ((r, a), x) in self.residual.iter_mut().zip(answer).zip(x.iter()) {
+            *r = a - x;
+        }
+        if self.has_last {
+            if self.columns == self.v.ncols() {
+                self.drop_column(0);
+            }
+            let k = self.columns;
+            for i in 0..self.residual.len() {
+                self.v[(i, k)] = self.residual[i] - self.last_residual[i];
+                self.w[(i, k)] = answer[i] - self.last_answer[i];
+            }
+            self.columns += 1;
+        }
+        self.last_residual.copy_from_slice(&self.residual);
+        self.last_answer.copy_from_slice(answer);
+        self.has_last = true;
+        x.copy_from_slice(answer);
+        let kept = self.factor();
+        if kept == 0 {
+            return;
+        }
+        // c = R^-1 Q^T (-r).
+        for j in 0..kept {
+            self.c[j] = -self.q.column(j).iter().zip(&self.residual).map(|(q, r)| q * r).sum::<f64>();
+        }
+        for j in (0..kept).rev() {
+            let mut cj = self.c[j];
+            for l in j + 1..kept {
+                cj -= self.r[(j, l)] * self.c[l];
+            }
+            self.c[j] = cj / self.r[(j, j)];
+        }
+        for j in 0..kept {
+            let (col, cj) = (self.source[j], self.c[j]);
+            for (xi, wi) in x.iter_mut().zip(self.w.column(col).iter()) {
+                *xi += cj * wi;
+            }
+        }
+    }
+
+    /// Modified Gram–Schmidt QR of V's columns, newest first, dropping the dependent ones; returns how many
+    /// columns Q has.
+    fn factor(&mut self) -> usize {
+        let mut kept = 0;
+        let mut col = self.columns;
+        while col > 0 {
+            col -= 1;
+            let norm = self.v.column(col).norm();
+            self.q.set_column(kept, &self.v.column(col));
+            for j in 0..kept {
+                let rjk = self.q.column(j).dot(&self.q.column(kept));
+                self.r[(j, kept)] = rjk;
+                for i in 0..self.q.nrows() {
+                    let qij = self.q[(i, j)];
+                    self.q[(i, kept)] -= rjk * qij;
+                }
+            }
+            let rest = self.q.column(kept).norm();
+            if !(rest > QR_FILTER * norm) {
+                self.drop_column(col);
+                // The columns after `col` moved down by one: the ones already in Q point one too far.
+                for s in &mut self.source[..kept] {
+                    *s -= 1;
+                }
+                continue;
+            }
+            self.r[(kept, kept)] = rest;
+            self.q.column_mut(kept).unscale_mut(rest);
+            self.source[kept] = col;
+            kept += 1;
+        }
+        kept
+    }
+
+    /// Removes column `col` of V and W, keeping the order of the others.
+    fn drop_column(&mut self, col: usize) {
+        for k in col + 1..self.columns {
+            self.v.swap_columns(k - 1, k);
+            self.w.swap_columns(k - 1, k);
+        }
+        self.columns -= 1;
     }
 }
 

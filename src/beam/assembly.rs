@@ -23,6 +23,19 @@ pub(super) struct Dyn {
     pub(super) gamma: f64,
 }
 
+impl Dyn {
+    /// The constants of a Wood–Bossak–Zienkiewicz step `dt` (s) with `alpha` = alpha_B: gamma = 1/2 - alpha_B,
+    /// beta = (1 - alpha_B)^2 / 4.
+    pub(super) fn bossak(dt: f64, alpha: f64) -> Dyn {
+        Dyn {
+            dt,
+            alpha,
+            beta: 0.25 * (1.0 - alpha) * (1.0 - alpha),
+            gamma: 0.5 - alpha,
+        }
+    }
+}
+
 impl Beam {
     /// Element DOFs of the trial, translated so node 1 is at the origin (the element is translation
     /// invariant), the chord formed from committed differences plus increment differences.

@@ -57,10 +57,7 @@ impl Beam {
             });
         }
         self.check_loads(loads)?;
-        let alpha = self.params.bossak_alpha;
-        let gamma = 0.5 - alpha;
-        let beta = 0.25 * (1.0 - alpha) * (1.0 - alpha);
-        let d = Dyn { dt, alpha, beta, gamma };
+        let d = Dyn::bossak(dt, self.params.bossak_alpha);
         if self.trial_dt != Some(dt) {
             self.ws.step_factors = false;
             // Predictor: the committed state carried forward at constant acceleration.
@@ -207,6 +204,17 @@ impl Beam {
             let qmax = self.ws.delta.amax() + self.params.length;
             at_round_off = self.ws.r.amax() <= 16.0 * f64::EPSILON * qmax;
         }
+    }
+
+    /// The end-of-step position (m or rad) and velocity (m/s or rad/s) of DOF `dof` over a step `dt` (s) from
+    /// the committed state if its end-of-step acceleration is `a` (m/s^2 or rad/s^2): the Newmark relations
+    /// of the Bossak step, the inverse of the ones [`Beam::solve_step`] takes its rates by. For a motion
+    /// proposed to the fluid without a structural solve (the coupling's accelerated iterates).
+    pub fn newmark_motion(&self, dt: f64, dof: usize, a: f64) -> (f64, f64) {
+        let Dyn { beta, gamma, .. } = Dyn::bossak(dt, self.params.bossak_alpha);
+        let (q0, v0, a0) = (self.state.q[dof], self.state.v[dof], self.state.a[dof]);
+        let delta = dt * v0 + dt * dt * ((0.5 - beta) * a0 + beta * a);
+        (q0 + delta, v0 + dt * ((1.0 - gamma) * a0 + gamma * a))
     }
 
     /// Trial v and a from the trial q by the Newmark relations (static: zero).
