@@ -111,16 +111,25 @@ impl Beam {
                 }
             }
             if let Some(am) = &loads.added_mass {
-                let wa = 1.0 / (d.beta * d.dt * d.dt);
-                for j in 0..2 * nn {
-                    let dj = 3 * (j / 2) + j % 2;
-                    let da = self.trial.a[dj] - am.reference_acceleration[j];
-                    for i in 0..2 * nn {
-                        let di = 3 * (i / 2) + i % 2;
-                        let mij = am.matrix[(i, j)];
-                        r[di] += mij * da;
-                        if tangent {
-                            k[(di, dj)] += mij * wa;
+                // M_A (a - a_ref) on the translations, as one product over the interface layout (x, y of each
+                // node) scattered into the DOF layout.
+                let (da, force) = (&mut self.ws.interface_change, &mut self.ws.interface_force);
+                for (node, pair) in da.as_mut_slice().chunks_exact_mut(2).enumerate() {
+                    pair[0] = self.trial.a[3 * node] - am.reference_acceleration[2 * node];
+                    pair[1] = self.trial.a[3 * node + 1] - am.reference_acceleration[2 * node + 1];
+                }
+                force.gemv(1.0, am.matrix, da, 0.0);
+                for (node, pair) in force.as_slice().chunks_exact(2).enumerate() {
+                    r[3 * node] += pair[0];
+                    r[3 * node + 1] += pair[1];
+                }
+                if tangent {
+                    let wa = 1.0 / (d.beta * d.dt * d.dt);
+                    for j in 0..2 * nn {
+                        let dj = 3 * (j / 2) + j % 2;
+                        for i in 0..2 * nn {
+                            let di = 3 * (i / 2) + i % 2;
+                            k[(di, dj)] += am.matrix[(i, j)] * wa;
                         }
                     }
                 }

@@ -130,6 +130,10 @@ struct Workspace {
     step: DVector<f64>,
     /// The predictor a step's Newton started from, for the retry with backtracking.
     start: DVector<f64>,
+    /// The translational accelerations less the added mass's reference (m/s^2), and the added-mass force
+    /// of that change (N), both in the interface layout (x, y of each node).
+    interface_change: DVector<f64>,
+    interface_force: DVector<f64>,
 }
 
 /// The structural solver: parameters, committed and trial states, workspace.
@@ -198,6 +202,8 @@ impl Beam {
                 delta: DVector::zeros(n),
                 step: DVector::zeros(n),
                 start: DVector::zeros(n),
+                interface_change: DVector::zeros(2 * params.nodes()),
+                interface_force: DVector::zeros(2 * params.nodes()),
             },
             params,
         })
