@@ -1,0 +1,168 @@
+//! The coupling's interface quasi-Newton acceleration (issue 17): from the same state of the default swimmer,
+//! one coupled step solved by the accelerated iterations and by the plain fixed-point loop lands on the same
+//! solution, the fixed point computed here by the plain loop at a tolerance 10^5 times tighter, and the
+//! accelerated iterations need fewer fluid solves.
+
+use swimfsi::Case;
+use swimfsi::actuation::{Actuator, CaseActuator, Shape};
+use swimfsi::beam::Beam;
+use swimfsi::coupling::{Body, CoupledStep, Coupler, CouplerState, InterfaceAcceleration};
+use swimfsi::fluid::PanelMethod;
+use swimfsi::sim::coupling_params;
+
+/// The default swimmer driven by hand (actuate, couple, commit), so that one step can be solved from the
+/// same committed state by several couplers.
+struct Swimmer {
+    case: Case,
+    beam: Beam,
+    fluid: PanelMethod,
+    coupler: Coupler,
+    actuator: CaseActuator,
+    body: Body,
+    moment: Vec<f64>,
+    step: usize,
+}
+
+impl Swimmer {
+    fn new(case: &Case) -> Swimmer {
+        let mut beam = Beam::from_case(case).unwrap();
+        let nodes = beam.nodes();
+        let mut body = Body::with_nodes(nodes);
+        body.fill_from(beam.state());
+        let mut actuator = CaseActuator::from_case(case, Shape { x: &body.x, y: &body.y });
+        let mut moment = vec![0.0; nodes];
+        actuator.active_moment(0, 0.0, Shape { x: &body.x, y: &body.y }, &mut moment);
+        let mut coupler = Coupler::new(coupling_params(case, true), nodes);
+        coupler.start(&mut beam, &body, &moment, None).unwrap();
+        body.fill_from(beam.state());
+        let mut fluid = PanelMethod::from_case(case, nodes, case.total_steps() + 1);
+        fluid.start(0.0, &body.kinematics()).unwrap();
+        Swimmer {
+            case: case.clone(),
+            beam,
+            fluid,
+            coupler,
+            actuator,
+            body,
+            moment,
+            step: 0,
+        }
+    }
+
+    /// The time after the next step (s), with the active moment of that step in `self.moment`.
+    fn actuate(&mut self) -> f64 {
+        let t_new = (self.step + 1) as f64 * self.case.numerics.dt;
+        let shape = Shape {
+            x: &self.body.x,
+            y: &self.body.y,
+        };
+        self.actuator
+            .active_moment(self.step + 1, t_new, shape, &mut self.moment);
+        t_new
+    }
+
+    fn advance(&mut self) {
+        let t_new = self.actuate();
+        let dt = self.case.numerics.dt;
+        let (beam, fluid, body) = (&mut self.beam, &mut self.fluid, &mut self.body);
+        self.coupler
+            .step(beam, fluid, body, t_new, dt, &self.moment, None)
+            .unwrap();
+        self.beam.commit();
+        self.fluid.commit();
+        self.step += 1;
+        self.body.fill_from(self.beam.state());
+        let shape = Shape {
+            x: &self.body.x,
+            y: &self.body.y,
+        };
+        self.actuator.commit(self.step, shape);
+    }
+
+    /// The next step solved by `coupler` from the committed state (nothing committed): the translational
+    /// accelerations it converged to (m/s^2) and its report.
+    fn solve_next_with(&mut self, coupler: &mut Coupler, carried: &CouplerState) -> (Vec<f64>, CoupledStep) {
+        let t_new = self.actuate();
+        let dt = self.case.numerics.dt;
+        // From the committed state, not warm from the last coupler's trial.
+        self.beam.set_state(self.beam.state().clone()).unwrap();
+        self.body.fill_from(self.beam.state());
+        coupler.set_state(carried.clone()).unwrap();
+        let (beam, fluid, body) = (&mut self.beam, &mut self.fluid, &mut self.body);
+        let report = coupler.step(beam, fluid, body, t_new, dt, &self.moment, None).unwrap();
+        let a = &self.beam.trial().a;
+        let translations = (0..self.beam.nodes()).flat_map(|i| [a[3 * i], a[3 * i + 1]]).collect();
+        (translations, report)
+    }
+}
+
+/// max |a - b| / (max |b| + 1e-6): the coupling's own measure of an acceleration difference.
+fn relative_difference(a: &[f64], b: &[f64]) -> f64 {
+    let change = a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
+    let size = b.iter().map(|y| y.abs()).fold(0.0, f64::max);
+    change / (size + 1e-6)
+}
+
+/// From three states of the default swimmer (0.25, 0.5 and 0.75 s: before and after the feedback delay of
+/// 0.59 s), the accelerated step agrees with the fixed point within the coupling tolerance, as the plain one
+/// does, in fewer iterations (at most two thirds of them over the three). Why within the tolerance: the stopping test bounds the last
+/// change of the iterates; the plain loop contracts at about 0.34 per iteration here, so its distance to the
+/// fixed point is about half that change, and the quasi-Newton iterates converge faster than linearly.
+#[test]
+fn accelerated_coupling_converges_to_the_plain_loops_solution_in_fewer_iterations() {
+    let case = Case::default();
+    let tolerance = case.numerics.coupling_tolerance;
+    let nodes = Beam::from_case(&case).unwrap().nodes();
+    let params = coupling_params(&case, true);
+    let mut fixed_point = Coupler::with_acceleration(
+        swimfsi::coupling::CouplingParams {
+            tolerance: 1e-5 * tolerance,
+            max_iterations: 200,
+            ..params
+        },
+        nodes,
+        InterfaceAcceleration::None,
+    );
+    let mut plain = Coupler::with_acceleration(params, nodes, InterfaceAcceleration::None);
+    let mut accelerated = Coupler::with_acceleration(params, nodes, InterfaceAcceleration::QuasiNewton);
+
+    let mut swimmer = Swimmer::new(&case);
+    // Coupling iterations over the three steps: (plain, quasi-Newton).
+    let mut totals = (0, 0);
+    for stop in [200, 400, 600] {
+        while swimmer.step < stop {
+            swimmer.advance();
+        }
+        let carried = swimmer.coupler.state();
+        let (exact, exact_report) = swimmer.solve_next_with(&mut fixed_point, &carried);
+        let (a_plain, plain_report) = swimmer.solve_next_with(&mut plain, &carried);
+        let (a_fast, fast_report) = swimmer.solve_next_with(&mut accelerated, &carried);
+        let (e_plain, e_fast) = (
+            relative_difference(&a_plain, &exact),
+            relative_difference(&a_fast, &exact),
+        );
+        eprintln!(
+            "step {}: fixed point in {} iterations; plain {} iterations, error {e_plain:.2e}; quasi-Newton {} \
+             iterations, error {e_fast:.2e}",
+            stop + 1,
+            exact_report.iterations,
+            plain_report.iterations,
+            fast_report.iterations
+        );
+        assert!(e_plain <= tolerance, "plain loop {e_plain:e} off the fixed point");
+        assert!(e_fast <= tolerance, "accelerated loop {e_fast:e} off the fixed point");
+        assert!(
+            fast_report.iterations < plain_report.iterations,
+            "quasi-Newton {} iterations against the plain loop's {}",
+            fast_report.iterations,
+            plain_report.iterations
+        );
+        totals = (totals.0 + plain_report.iterations, totals.1 + fast_report.iterations);
+    }
+    assert!(
+        3 * totals.1 <= 2 * totals.0,
+        "quasi-Newton {} iterations against {}",
+        totals.1,
+        totals.0
+    );
+}
