@@ -107,6 +107,42 @@ fn expansion_error_converges_geometrically_in_the_order() {
     assert!(rate <= 0.5, "rate {rate}");
 }
 
+/// The slow early wake of a run: a wavy sheet of particles 0.1 core radii apart, hundreds of near pairs per
+/// particle, where the near field is the whole cost. The fast sum's merged runs of near sources (one per
+/// stretch of neighbouring leaves) must give the direct sum's velocities to the tolerance at every leaf size,
+/// leaves smaller than a lane group and larger than the default included.
+#[test]
+fn dense_sheet_matches_direct_at_any_leaf_size() {
+    let n = 4000;
+    let spacing = 0.1 * DELTA;
+    let mut p = Particles::with_capacity(n);
+    for k in 0..n {
+        let x = 1.0 + k as f64 * spacing;
+        p.push(
+            x,
+            0.02 * (2.0 * std::f64::consts::PI * x / 0.3).sin(),
+            1e-4 * (1.5 + (x * 40.0).cos()),
+        );
+    }
+    let (ur, vr) = self_velocity(&mut DirectSum::new(gaussian()), &p);
+    for leaf_size in [3, 16, 64, 200] {
+        let prm = FastSumParams {
+            leaf_size,
+            ..Default::default()
+        };
+        let mut f = FastSum::new(gaussian(), prm);
+        let (u, v) = self_velocity(&mut f, &p);
+        let (_, pairs) = f.last_counts();
+        let (l2, max) = rel_errors(&u, &v, &ur, &vr);
+        println!(
+            "dense sheet, leaf {leaf_size}: {:.0} near pairs per particle, rel L2 {l2:.2e}, rel max {max:.2e}",
+            pairs as f64 / n as f64
+        );
+        assert!(pairs > 60 * n, "not a dense near field: {pairs} pairs");
+        assert!(l2 <= 1e-6 && max <= 1e-6, "leaf {leaf_size}: l2 {l2:e} max {max:e}");
+    }
+}
+
 #[test]
 fn arbitrary_targets_match_direct() {
     // Body points and points scattered through the wake, evaluated by walking the tree.

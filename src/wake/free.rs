@@ -522,6 +522,16 @@ impl Wake {
         debug_assert_eq!(self.u.len(), m);
         let frozen = self.far.frozen();
         let kernel = self.kernel;
+        // The Gaussian core in the near-field lanes: the point vortex beyond the radius where it equals the
+        // core to the bit, the vector exponential within it (the kernel's libm call per pair cost more than
+        // the whole loop does now).
+        use super::near_field::{POINT_VORTEX_BEYOND, avx2_available, near_sum};
+        use std::f64::consts::PI;
+        let lanes = kernel.kind == crate::config::KernelKind::Gaussian;
+        let d2 = kernel.core_radius * kernel.core_radius;
+        let (cut2, inv_d2, avx2) = (POINT_VORTEX_BEYOND * d2, 1.0 / d2, avx2_available());
+        let nodes = node_circulation.len();
+        let (bx, by) = (&body.x[..nodes], &body.y[..nodes]);
         for k in 0..m {
             if frozen.get(k).copied().unwrap_or(false) {
                 self.u[k] = 0.0;
@@ -529,12 +539,19 @@ impl Wake {
                 continue;
             }
             let (x, y) = (self.particles.x[k], self.particles.y[k]);
-            let (mut u, mut v) = kernel.velocity(x, y, sx, sy, gs);
-            for (i, &g) in node_circulation.iter().enumerate() {
-                let (du, dv) = kernel.velocity(x, y, body.x[i], body.y[i], g);
-                u += du;
-                v += dv;
-            }
+            let (u, v) = if lanes {
+                let (su, sv) = near_sum(x, y, &[sx], &[sy], &[gs], cut2, inv_d2, avx2);
+                let (nu, nv) = near_sum(x, y, bx, by, node_circulation, cut2, inv_d2, avx2);
+                ((su + nu) * (0.5 / PI), (sv + nv) * (0.5 / PI))
+            } else {
+                let (mut u, mut v) = kernel.velocity(x, y, sx, sy, gs);
+                for (i, &g) in node_circulation.iter().enumerate() {
+                    let (du, dv) = kernel.velocity(x, y, bx[i], by[i], g);
+                    u += du;
+                    v += dv;
+                }
+                (u, v)
+            };
             self.u[k] += u;
             self.v[k] += v;
         }

@@ -8,8 +8,7 @@
 //! The order p comes from the tolerance ([`order_for_tolerance`]). Which cells meet through which translation
 //! is decided in [`super::traversal`] and [`super::focus`]; this module only does the algebra.
 
-use super::{C, FastSum};
-use rayon::prelude::*;
+use super::{C, FastSum, for_chunks_mut};
 
 /// Largest expansion order; orders above 40 buy nothing in double precision at the default opening angle.
 pub const MAX_ORDER: usize = 40;
@@ -73,7 +72,7 @@ impl FastSum {
             let nodes = &self.nodes;
             let (xs, ys, gs) = (&self.xs, &self.ys, &self.gs);
             let binom = &self.binom;
-            this.par_chunks_mut(p1).enumerate().with_min_len(16).for_each(|(k, m)| {
+            for_chunks_mut(this, p1, 16, |k, m| {
                 let nd = &nodes[a + k];
                 let c = C::new(nd.cx, nd.cy);
                 if nd.is_leaf() {
@@ -128,32 +127,52 @@ impl FastSum {
     }
 
     /// Adds the local expansion about the target centre of a multipole `a` at offset dz = target centre - source
-    /// centre: b_l = (-1)^l / dz^(l+1) sum_k C(k+l, k) a_k / dz^k.
+    /// centre: b_l = (-1)^l / dz^(l+1) sum_k C(k+l, k) a_k / dz^k. With AVX2 the same operations run in wider
+    /// lanes (no fused multiply-add), so the bits do not depend on the CPU.
     #[inline]
     pub(super) fn m2l(&self, a: &[C], dz: C, out: &mut [C]) {
-        let p1 = a.len();
-        let inv = dz.inv();
-        let mut t = [C::new(0.0, 0.0); MAX_ORDER + 1];
-        let mut pw = C::new(1.0, 0.0);
-        for k in 0..p1 {
-            t[k] = a[k] * pw;
-            pw *= inv;
+        #[cfg(target_arch = "x86_64")]
+        if self.avx2 {
+            // SAFETY: AVX2 support was checked at construction.
+            unsafe { m2l_avx2(&self.hankel, a, dz, out) };
+            return;
         }
-        // Column by column, so that the inner loop runs over contiguous l and vectorises; each b_l still sums
-        // over k in ascending order.
-        let (mut re, mut im) = ([0.0; MAX_ORDER + 1], [0.0; MAX_ORDER + 1]);
-        for (k, tk) in t.iter().enumerate().take(p1) {
-            let h = &self.hankel[k * p1..k * p1 + p1];
-            for l in 0..p1 {
-                re[l] += tk.re * h[l];
-                im[l] += tk.im * h[l];
-            }
+        m2l_with(&self.hankel, a, dz, out);
+    }
+}
+
+/// [`FastSum::m2l`] compiled for AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn m2l_avx2(hankel: &[f64], a: &[C], dz: C, out: &mut [C]) {
+    m2l_with(hankel, a, dz, out);
+}
+
+/// [`FastSum::m2l`] with the M2L matrix `hankel`.
+#[inline(always)]
+fn m2l_with(hankel: &[f64], a: &[C], dz: C, out: &mut [C]) {
+    let p1 = a.len();
+    let inv = dz.inv();
+    let mut t = [C::new(0.0, 0.0); MAX_ORDER + 1];
+    let mut pw = C::new(1.0, 0.0);
+    for k in 0..p1 {
+        t[k] = a[k] * pw;
+        pw *= inv;
+    }
+    // Column by column, so that the inner loop runs over contiguous l and vectorises; each b_l still sums
+    // over k in ascending order.
+    let (mut re, mut im) = ([0.0; MAX_ORDER + 1], [0.0; MAX_ORDER + 1]);
+    for (k, tk) in t.iter().enumerate().take(p1) {
+        let h = &hankel[k * p1..k * p1 + p1];
+        for l in 0..p1 {
+            re[l] += tk.re * h[l];
+            im[l] += tk.im * h[l];
         }
-        let mut scale = inv;
-        for (l, o) in out.iter_mut().enumerate() {
-            *o += C::new(re[l], im[l]) * scale;
-            scale *= -inv;
-        }
+    }
+    let mut scale = inv;
+    for (l, o) in out.iter_mut().enumerate() {
+        *o += C::new(re[l], im[l]) * scale;
+        scale *= -inv;
     }
 }
 

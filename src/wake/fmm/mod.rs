@@ -57,6 +57,66 @@ const CHUNK: usize = 512;
 /// Targets per parallel task when each walks the tree on its own.
 const POINT_CHUNK: usize = 8;
 
+/// Whether rayon runs on one thread. The parallel loops then run on the calling thread, over the same fixed
+/// chunks with the same sums, instead of each being handed to the pool and waited for (a job allocation and
+/// two context switches per loop, dozens per time step).
+fn one_thread() -> bool {
+    rayon::current_num_threads() == 1
+}
+
+/// Runs `f(chunk index, x, y, u, v)` over matching chunks of `chunk` targets, on rayon's threads (or here, see
+/// [`one_thread`]).
+fn for_target_chunks<F>(chunk: usize, x: &[f64], y: &[f64], u: &mut [f64], v: &mut [f64], f: F)
+where
+    F: Fn(usize, &[f64], &[f64], &mut [f64], &mut [f64]) + Sync + Send,
+{
+    type Chunks<'a> = (usize, ((&'a [f64], &'a [f64]), (&'a mut [f64], &'a mut [f64])));
+    let g = |(c, ((x, y), (u, v))): Chunks| f(c, x, y, u, v);
+    if one_thread() {
+        x.chunks(chunk)
+            .zip(y.chunks(chunk))
+            .zip(u.chunks_mut(chunk).zip(v.chunks_mut(chunk)))
+            .enumerate()
+            .for_each(g);
+    } else {
+        x.par_chunks(chunk)
+            .zip(y.par_chunks(chunk))
+            .zip(u.par_chunks_mut(chunk).zip(v.par_chunks_mut(chunk)))
+            .enumerate()
+            .for_each(g);
+    }
+}
+
+/// Runs `f(chunk index, chunk)` over the chunks of `chunk` elements of `data`, on rayon's threads at least
+/// `min_len` chunks a task (or here, see [`one_thread`]).
+fn for_chunks_mut<T: Send, F>(data: &mut [T], chunk: usize, min_len: usize, f: F)
+where
+    F: Fn(usize, &mut [T]) + Sync + Send,
+{
+    if one_thread() {
+        data.chunks_mut(chunk).enumerate().for_each(|(k, c)| f(k, c));
+    } else {
+        data.par_chunks_mut(chunk)
+            .enumerate()
+            .with_min_len(min_len)
+            .for_each(|(k, c)| f(k, c));
+    }
+}
+
+/// Fills `out` with `f(0), ..., f(n - 1)`, on rayon's threads at least 4,096 elements a task (or here, see
+/// [`one_thread`]); element i depends on i alone, so the split cannot matter.
+fn fill_with<T: Send, F>(out: &mut Vec<T>, n: usize, f: F)
+where
+    F: Fn(usize) -> T + Sync + Send,
+{
+    if one_thread() {
+        out.clear();
+        out.extend((0..n).map(f));
+    } else {
+        (0..n).into_par_iter().with_min_len(4096).map(f).collect_into_vec(out);
+    }
+}
+
 /// Settings of the fast summation.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FastSumParams {
@@ -280,39 +340,30 @@ impl FastSum {
                 0.0
             };
             let (cut2, d) = (cut * cut, self.kernel.core_radius);
-            x.par_chunks(CHUNK)
-                .zip(y.par_chunks(CHUNK))
-                .zip(u.par_chunks_mut(CHUNK).zip(v.par_chunks_mut(CHUNK)))
-                .enumerate()
-                .for_each(|(c, ((x, y), (u, v)))| {
-                    for i in 0..x.len() {
-                        if skipped(c * CHUNK + i) {
-                            continue;
-                        }
-                        let (du, dv) =
-                            near_sum(x[i], y[i], &self.xs, &self.ys, &self.gs, cut2, 1.0 / (d * d), self.avx2);
-                        u[i] += du * (0.5 / PI);
-                        v[i] += dv * (0.5 / PI);
+            for_target_chunks(CHUNK, x, y, u, v, |c, x, y, u, v| {
+                for i in 0..x.len() {
+                    if skipped(c * CHUNK + i) {
+                        continue;
                     }
-                });
+                    let (du, dv) = near_sum(x[i], y[i], &self.xs, &self.ys, &self.gs, cut2, 1.0 / (d * d), self.avx2);
+                    u[i] += du * (0.5 / PI);
+                    v[i] += dv * (0.5 / PI);
+                }
+            });
             return;
         }
         // Each target costs microseconds here, so small chunks already keep every thread busy.
-        x.par_chunks(POINT_CHUNK)
-            .zip(y.par_chunks(POINT_CHUNK))
-            .zip(u.par_chunks_mut(POINT_CHUNK).zip(v.par_chunks_mut(POINT_CHUNK)))
-            .enumerate()
-            .for_each(|(c, ((x, y), (u, v)))| {
-                for i in 0..x.len() {
-                    if skipped(c * POINT_CHUNK + i) {
-                        continue;
-                    }
-                    let (du, dv) = self
-                        .focused_velocity(x[i], y[i])
-                        .unwrap_or_else(|| self.point_velocity(x[i], y[i]));
-                    u[i] += du;
-                    v[i] += dv;
+        for_target_chunks(POINT_CHUNK, x, y, u, v, |c, x, y, u, v| {
+            for i in 0..x.len() {
+                if skipped(c * POINT_CHUNK + i) {
+                    continue;
                 }
-            });
+                let (du, dv) = self
+                    .focused_velocity(x[i], y[i])
+                    .unwrap_or_else(|| self.point_velocity(x[i], y[i]));
+                u[i] += du;
+                v[i] += dv;
+            }
+        });
     }
 }

@@ -14,9 +14,8 @@
 
 use super::expansions::{local_value, multipole_value};
 use super::tree::Node;
-use super::{C, CHUNK, FastSum};
-use crate::wake::near_field::near_sum;
-use rayon::prelude::*;
+use super::{C, CHUNK, FastSum, for_chunks_mut, for_target_chunks};
+use crate::wake::near_field::near_sum_runs;
 use std::f64::consts::PI;
 
 /// Scratch of the self evaluation (interaction lists, local expansions, velocities in tree order), kept between
@@ -29,6 +28,10 @@ pub(super) struct SelfWork {
     m2l_src: Vec<u32>,
     p2p_start: Vec<u32>,
     p2p_src: Vec<u32>,
+    /// The near sources of each leaf as runs of tree positions (begin, end): leaf t's are
+    /// `near_runs[near_start[t]..near_start[t + 1]]`, the source leaves sorted and adjacent ones merged.
+    near_start: Vec<u32>,
+    near_runs: Vec<(u32, u32)>,
     local: Vec<C>,
     ut: Vec<f64>,
     vt: Vec<f64>,
@@ -94,7 +97,9 @@ impl FastSum {
     fn interact(&self, a: u32, b: u32, w: &mut SelfWork) {
         let na = &self.nodes[a as usize];
         let nb = &self.nodes[b as usize];
-        let d = (na.cx - nb.cx).hypot(na.cy - nb.cy);
+        let (dx, dy) = (na.cx - nb.cx, na.cy - nb.cy);
+        // Not hypot: this runs for every cell pair met, and the libm call cost a few per cent of an evaluation.
+        let d = (dx * dx + dy * dy).sqrt();
         let rr = na.radius + nb.radius;
         if rr < self.params.theta * d && d - rr >= self.cutoff {
             w.pairs_m2l.push((a, b));
@@ -145,76 +150,100 @@ impl FastSum {
             let (upper, rest) = w.local.split_at_mut(a * p1);
             let upper = &*upper;
             let this = &mut rest[..(b - a) * p1];
-            this.par_chunks_mut(p1)
-                .enumerate()
-                .with_min_len(8)
-                .for_each(|(k, loc)| {
-                    let id = a + k;
-                    let nd = &self.nodes[id];
-                    let c = C::new(nd.cx, nd.cy);
-                    if id > 0 {
-                        let par = &self.nodes[nd.parent as usize];
-                        let off = nd.parent as usize * p1;
-                        self.l2l(&upper[off..off + p1], c - C::new(par.cx, par.cy), loc);
-                    }
-                    for &s in &m2l_src[m2l_start[id] as usize..m2l_start[id + 1] as usize] {
-                        let ns = &self.nodes[s as usize];
-                        let off = s as usize * p1;
-                        self.m2l(&self.multipole[off..off + p1], c - C::new(ns.cx, ns.cy), loc);
-                    }
-                });
+            for_chunks_mut(this, p1, 8, |k, loc| {
+                let id = a + k;
+                let nd = &self.nodes[id];
+                let c = C::new(nd.cx, nd.cy);
+                if id > 0 {
+                    let par = &self.nodes[nd.parent as usize];
+                    let off = nd.parent as usize * p1;
+                    self.l2l(&upper[off..off + p1], c - C::new(par.cx, par.cy), loc);
+                }
+                for &s in &m2l_src[m2l_start[id] as usize..m2l_start[id + 1] as usize] {
+                    let ns = &self.nodes[s as usize];
+                    let off = s as usize * p1;
+                    self.m2l(&self.multipole[off..off + p1], c - C::new(ns.cx, ns.cy), loc);
+                }
+            });
         }
     }
 
     /// Near-field sum of the sources of leaf `s` at (x, y) with the exact Gaussian kernel: returns
-    /// (sum of -dy f, sum of dx f) with f = Gamma factor(r^2). Leaves entirely beyond the cutoff take the
-    /// point-vortex form.
+    /// (sum of -dy f, sum of dx f) with f = Gamma factor(r^2).
     #[inline]
     fn p2p(&self, s: &Node, x: f64, y: f64) -> (f64, f64) {
-        let (b, e) = (s.begin as usize, s.end as usize);
-        let (xs, ys, gs) = (&self.xs[b..e], &self.ys[b..e], &self.gs[b..e]);
-        let cut2 = self.cutoff * self.cutoff;
+        self.near_field(x, y, &[(s.begin, s.end)])
+    }
+
+    /// Near-field sum at (x, y) of the sources in the runs of tree positions (begin, end), as [`Self::p2p`].
+    #[inline]
+    fn near_field(&self, x: f64, y: f64, runs: &[(u32, u32)]) -> (f64, f64) {
         let d = self.kernel.core_radius;
-        // A leaf entirely beyond the cutoff takes the point-vortex form for every pair.
-        let cut2 = if s.box_dist2(x, y) < cut2 { cut2 } else { 0.0 };
-        near_sum(x, y, xs, ys, gs, cut2, 1.0 / (d * d), self.avx2)
+        let cut2 = self.cutoff * self.cutoff;
+        near_sum_runs(x, y, &self.xs, &self.ys, &self.gs, runs, cut2, 1.0 / (d * d), self.avx2)
+    }
+
+    /// The near sources of every leaf as merged runs of tree positions (`near_start`, `near_runs`), from the
+    /// P2P lists: a leaf's near leaves are mostly neighbours in tree order too, so a target meets a few long
+    /// contiguous runs instead of many leaves.
+    fn near_runs(&self, w: &mut SelfWork) {
+        let nn = self.nodes.len();
+        w.near_start.clear();
+        w.near_start.push(0);
+        w.near_runs.clear();
+        for t in 0..nn {
+            let row = w.near_runs.len();
+            for &s in &w.p2p_src[w.p2p_start[t] as usize..w.p2p_start[t + 1] as usize] {
+                let ns = &self.nodes[s as usize];
+                w.near_runs.push((ns.begin, ns.end));
+            }
+            // Source leaves are disjoint, so sorting by start orders them; then merge the touching ones.
+            let leaves = &mut w.near_runs[row..];
+            leaves.sort_unstable();
+            let mut merged = row;
+            for k in row..w.near_runs.len() {
+                let (b, e) = w.near_runs[k];
+                if merged > row && w.near_runs[merged - 1].1 == b {
+                    w.near_runs[merged - 1].1 = e;
+                } else {
+                    w.near_runs[merged] = (b, e);
+                    merged += 1;
+                }
+            }
+            w.near_runs.truncate(merged);
+            w.near_start.push(merged as u32);
+        }
     }
 
     /// Velocities at the prepared sources, in tree order, into w.ut / w.vt.
     fn self_velocities(&self, w: &mut SelfWork, skip: Option<&[bool]>) {
         self.traverse(w);
         self.downward(w);
+        self.near_runs(w);
         let n = self.xs.len();
         let p1 = self.order + 1;
         w.ut.clear();
         w.ut.resize(n, 0.0);
         w.vt.clear();
         w.vt.resize(n, 0.0);
-        let (local, p2p_start, p2p_src) = (&w.local, &w.p2p_start, &w.p2p_src);
-        w.ut.par_chunks_mut(CHUNK)
-            .zip(w.vt.par_chunks_mut(CHUNK))
-            .enumerate()
-            .for_each(|(ci, (uc, vc))| {
-                for k in 0..uc.len() {
-                    let i = ci * CHUNK + k;
-                    if skip.is_some_and(|s| s[self.perm[i] as usize]) {
-                        continue;
-                    }
-                    let (x, y) = (self.xs[i], self.ys[i]);
-                    let leaf = self.leaf_of[i] as usize;
-                    let nd = &self.nodes[leaf];
-                    let phi = local_value(&local[leaf * p1..leaf * p1 + p1], C::new(x - nd.cx, y - nd.cy));
-                    // u - i v = phi / (2 pi i): u = Im(phi) / 2 pi, v = Re(phi) / 2 pi.
-                    let (mut u, mut v) = (phi.im, phi.re);
-                    for &s in &p2p_src[p2p_start[leaf] as usize..p2p_start[leaf + 1] as usize] {
-                        let (du, dv) = self.p2p(&self.nodes[s as usize], x, y);
-                        u += du;
-                        v += dv;
-                    }
-                    uc[k] = u * (0.5 / PI);
-                    vc[k] = v * (0.5 / PI);
+        let (local, near_start, near_runs) = (&w.local, &w.near_start, &w.near_runs);
+        for_target_chunks(CHUNK, &self.xs, &self.ys, &mut w.ut, &mut w.vt, |ci, xc, yc, uc, vc| {
+            for k in 0..uc.len() {
+                let i = ci * CHUNK + k;
+                if skip.is_some_and(|s| s[self.perm[i] as usize]) {
+                    continue;
                 }
-            });
+                let (x, y) = (xc[k], yc[k]);
+                let leaf = self.leaf_of[i] as usize;
+                let nd = &self.nodes[leaf];
+                let phi = local_value(&local[leaf * p1..leaf * p1 + p1], C::new(x - nd.cx, y - nd.cy));
+                // u - i v = phi / (2 pi i): u = Im(phi) / 2 pi, v = Re(phi) / 2 pi.
+                let runs = &near_runs[near_start[leaf] as usize..near_start[leaf + 1] as usize];
+                let (du, dv) = self.near_field(x, y, runs);
+                uc[k] = (phi.im + du) * (0.5 / PI);
+                vc[k] = (phi.re + dv) * (0.5 / PI);
+            }
+        });
     }
 
     /// Velocity (m/s) at one arbitrary point by walking the source tree.

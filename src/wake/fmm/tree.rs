@@ -5,7 +5,7 @@
 //! Only geometry and ordering live here: the expansions of the cells are built in [`super::expansions`] and the
 //! walks over the tree in [`super::traversal`] and [`super::focus`].
 
-use super::FastSum;
+use super::{FastSum, fill_with, one_thread};
 use crate::wake::Particles;
 use rayon::prelude::*;
 
@@ -36,14 +36,6 @@ impl Node {
     pub(super) fn is_leaf(&self) -> bool {
         self.n_children == 0
     }
-
-    /// Squared distance (m^2) from a point to the bounding box.
-    #[inline]
-    pub(super) fn box_dist2(&self, x: f64, y: f64) -> f64 {
-        let dx = (self.xmin - x).max(x - self.xmax).max(0.0);
-        let dy = (self.ymin - y).max(y - self.ymax).max(0.0);
-        dx * dx + dy * dy
-    }
 }
 
 impl FastSum {
@@ -63,36 +55,24 @@ impl FastSum {
             size = 1.0;
         }
         let scale = 4294967296.0 / (size * (1.0 + 1e-9));
-        // Every parallel step below writes element i from inputs only, so the thread count cannot matter.
-        (0..n)
-            .into_par_iter()
-            .with_min_len(4096)
-            .map(|i| {
-                let qx = (((s.x[i] - xmin) * scale) as u64).min(u32::MAX as u64);
-                let qy = (((s.y[i] - ymin) * scale) as u64).min(u32::MAX as u64);
-                (interleave(qx) | (interleave(qy) << 1), i as u32)
-            })
-            .collect_into_vec(&mut self.keys);
+        // Every step below writes element i from inputs only, so the thread count cannot matter.
+        fill_with(&mut self.keys, n, |i| {
+            let qx = (((s.x[i] - xmin) * scale) as u64).min(u32::MAX as u64);
+            let qy = (((s.y[i] - ymin) * scale) as u64).min(u32::MAX as u64);
+            (interleave(qx) | (interleave(qy) << 1), i as u32)
+        });
         // (key, index) pairs are distinct, so the unstable sort has one possible result.
-        self.keys.par_sort_unstable();
+        if one_thread() {
+            self.keys.sort_unstable();
+        } else {
+            self.keys.par_sort_unstable();
+        }
         let keys = &self.keys;
-        keys.par_iter()
-            .with_min_len(4096)
-            .map(|k| k.1)
-            .collect_into_vec(&mut self.perm);
+        fill_with(&mut self.perm, n, |k| keys[k].1);
         let perm = &self.perm;
-        perm.par_iter()
-            .with_min_len(4096)
-            .map(|&j| s.x[j as usize])
-            .collect_into_vec(&mut self.xs);
-        perm.par_iter()
-            .with_min_len(4096)
-            .map(|&j| s.y[j as usize])
-            .collect_into_vec(&mut self.ys);
-        perm.par_iter()
-            .with_min_len(4096)
-            .map(|&j| s.gamma[j as usize])
-            .collect_into_vec(&mut self.gs);
+        fill_with(&mut self.xs, n, |k| s.x[perm[k] as usize]);
+        fill_with(&mut self.ys, n, |k| s.y[perm[k] as usize]);
+        fill_with(&mut self.gs, n, |k| s.gamma[perm[k] as usize]);
 
         // Breadth-first split, so that each level is a contiguous node range.
         self.nodes.clear();
