@@ -128,7 +128,10 @@ pub struct FastSumParams {
     pub theta: f64,
     /// Expansion order p; 0 (the default) derives it from `tolerance` with [`order_for_tolerance`].
     pub order: usize,
-    /// Largest number of particles in a leaf cell.
+    /// Largest number of particles in a leaf cell. The default, 64, balances the near field (vector lanes,
+    /// cost growing with the leaf) against the translations (M2L, cost falling with it): on the default
+    /// case's own wakes at 2-20 s and on wake-like sets of 1e4-1e5 particles, 64 was at or near the lowest
+    /// cost among 16-128 (32 before the near field ran in lanes).
     pub leaf_size: usize,
     /// Below this many sources every pair is summed directly (no tree); 0 always builds the tree.
     pub direct_below: usize,
@@ -140,7 +143,7 @@ impl Default for FastSumParams {
             tolerance: 1e-6,
             theta: 0.5,
             order: 0,
-            leaf_size: 32,
+            leaf_size: 64,
             direct_below: 800,
         }
     }
