@@ -8,8 +8,8 @@ use std::sync::OnceLock;
 use swimfsi::Case;
 use swimfsi::config::KernelKind;
 use swimfsi::wake::{
-    DirectSum, FarWake, FarWakeParams, FastSum, FastSumParams, Kernel, Particles, WakeVelocity, evaluator_from_case,
-    order_for_tolerance, sample,
+    Coarsening, DirectSum, FarWake, FarWakeParams, FastSum, FastSumParams, Kernel, Particles, WakeVelocity,
+    evaluator_from_case, order_for_tolerance, replace_run, sample,
 };
 
 const DELTA: f64 = 0.01;
@@ -105,6 +105,42 @@ fn expansion_error_converges_geometrically_in_the_order() {
     println!("order 4/8/12: rel L2 {e4:.2e} {e8:.2e} {e12:.2e}; observed rate per order {rate:.3}");
     assert!(e4 > e8 && e8 > e12);
     assert!(rate <= 0.5, "rate {rate}");
+}
+
+/// The slow early wake of a run: a wavy sheet of particles 0.1 core radii apart, hundreds of near pairs per
+/// particle, where the near field is the whole cost. The fast sum's merged runs of near sources (one per
+/// stretch of neighbouring leaves) must give the direct sum's velocities to the tolerance at every leaf size,
+/// leaves smaller than a lane group and larger than the default included.
+#[test]
+fn dense_sheet_matches_direct_at_any_leaf_size() {
+    let n = 4000;
+    let spacing = 0.1 * DELTA;
+    let mut p = Particles::with_capacity(n);
+    for k in 0..n {
+        let x = 1.0 + k as f64 * spacing;
+        p.push(
+            x,
+            0.02 * (2.0 * std::f64::consts::PI * x / 0.3).sin(),
+            1e-4 * (1.5 + (x * 40.0).cos()),
+        );
+    }
+    let (ur, vr) = self_velocity(&mut DirectSum::new(gaussian()), &p);
+    for leaf_size in [3, 16, 64, 200] {
+        let prm = FastSumParams {
+            leaf_size,
+            ..Default::default()
+        };
+        let mut f = FastSum::new(gaussian(), prm);
+        let (u, v) = self_velocity(&mut f, &p);
+        let (_, pairs) = f.last_counts();
+        let (l2, max) = rel_errors(&u, &v, &ur, &vr);
+        println!(
+            "dense sheet, leaf {leaf_size}: {:.0} near pairs per particle, rel L2 {l2:.2e}, rel max {max:.2e}",
+            pairs as f64 / n as f64
+        );
+        assert!(pairs > 60 * n, "not a dense near field: {pairs} pairs");
+        assert!(l2 <= 1e-6 && max <= 1e-6, "leaf {leaf_size}: l2 {l2:e} max {max:e}");
+    }
 }
 
 #[test]
@@ -514,4 +550,214 @@ fn far_wake_freezing_error_grows_with_time_and_nearness() {
     assert!(e10 > e2, "the error accumulates with time");
     assert!(e10_near > e10, "freezing nearer the body disturbs more");
     assert!(e10 < 1e-4);
+}
+
+/// Coarsening settings of the tests: beyond `distance` body lengths, spacing `ratio` d (at least `min` m).
+fn coarsening(distance: f64, ratio: f64, min: f64) -> FarWakeParams {
+    FarWakeParams {
+        coarsen: Some(Coarsening {
+            distance,
+            spacing_ratio: ratio,
+            min_spacing: min,
+            after: 0,
+        }),
+        ..Default::default()
+    }
+}
+
+/// Circulation, linear impulse (x, y) and angular impulse about the origin: sum g, sum g x, sum g y, sum g |z|^2.
+fn invariants(p: &Particles) -> [f64; 4] {
+    let mut s = [0.0; 4];
+    for k in 0..p.len() {
+        let (x, y, g) = (p.x[k], p.y[k], p.gamma[k]);
+        s[0] += g;
+        s[1] += g * x;
+        s[2] += g * y;
+        s[3] += g * (x * x + y * y);
+    }
+    s
+}
+
+#[test]
+fn coarsening_conserves_circulation_linear_and_angular_impulse() {
+    // The wake-like street (runs of either sign, a spiral) and a run with unequal circulations.
+    let full = sample::wake_like(20_000, DELTA);
+    let mut p = full.clone();
+    let r = FarWake::new(coarsening(0.5, 0.2, DELTA), p.len()).apply(&mut p, &BODY_X, &BODY_Y);
+    assert!(r.coarsened > 1000 && p.len() == full.len() - 2 * r.coarsened, "{r:?}");
+    let (before, after) = (invariants(&full), invariants(&p));
+    let scale = [
+        full.gamma.iter().map(|g| g.abs()).sum::<f64>(),
+        full.gamma.iter().zip(&full.x).map(|(g, x)| (g * x).abs()).sum(),
+        full.gamma.iter().zip(&full.y).map(|(g, y)| (g * y).abs()).sum(),
+        full.gamma
+            .iter()
+            .zip(full.x.iter().zip(&full.y))
+            .map(|(g, (x, y))| (g * (x * x + y * y)).abs())
+            .sum(),
+    ];
+    for k in 0..4 {
+        assert!(
+            (after[k] - before[k]).abs() < 1e-12 * scale[k],
+            "invariant {k}: {} -> {}",
+            before[k],
+            after[k]
+        );
+    }
+    // The pair merge keeps the first three but not the fourth: what the two-particle replacement is for.
+    let mut merged = full.clone();
+    let prm = FarWakeParams {
+        merge_distance: Some(0.5),
+        merge_radius: DELTA,
+        ..Default::default()
+    };
+    FarWake::new(prm, merged.len()).apply(&mut merged, &BODY_X, &BODY_Y);
+    let lost = (invariants(&merged)[3] - before[3]).abs();
+    println!(
+        "angular impulse: coarsened {:.1e}, pair-merged {lost:.1e} (of {:.1e})",
+        (after[3] - before[3]).abs(),
+        scale[3]
+    );
+    // ... by far more than the tolerance the coarsening meets.
+    assert!(lost > 100.0 * 1e-12 * scale[3]);
+
+    let (x, y, g) = ([0.3, 0.1, -0.2, 0.4], [1.0, 1.2, 0.9, 1.5], [-1.0, -3.0, -0.5, -2.0]);
+    let rep = replace_run(&x, &y, &g);
+    let two = Particles {
+        x: vec![rep.first[0], rep.second[0]],
+        y: vec![rep.first[1], rep.second[1]],
+        gamma: vec![rep.gamma; 2],
+    };
+    let four = Particles {
+        x: x.to_vec(),
+        y: y.to_vec(),
+        gamma: g.to_vec(),
+    };
+    for (a, b) in invariants(&two).iter().zip(invariants(&four)) {
+        assert!((a - b).abs() < 1e-13 * b.abs().max(1.0), "{a} vs {b}");
+    }
+    // Ordered along the run: the first new particle on the side of the run's first.
+    let d = |p: [f64; 2]| (p[0] - x[0]).hypot(p[1] - y[0]);
+    assert!(d(rep.first) < d(rep.second));
+}
+
+/// Largest velocity difference at points a distance `d` (m) above the middle of a straight row of equal vortices
+/// spaced `s` (m), before and after one coarsening pass, relative to the sheet's velocity gamma / (2 s).
+fn coarsened_row_error(s: f64, d: f64) -> f64 {
+    let n = 4000;
+    let g = 1e-3;
+    let row = Particles {
+        x: (0..n).map(|k| (k as f64 + 0.5) * s).collect(),
+        y: vec![0.0; n],
+        gamma: vec![g; n],
+    };
+    let mut coarse = row.clone();
+    // A body far away and a fixed target spacing whose cells (side min_spacing / sqrt 2) hold four particles
+    // each, consecutive.
+    let (bx, by) = ([0.5 * n as f64 * s; 2], [-1e3, -1e3 + 1.0]);
+    let r = FarWake::new(coarsening(0.0, 0.0, 4.0 * std::f64::consts::SQRT_2 * s), n).apply(&mut coarse, &bx, &by);
+    assert_eq!(r.coarsened, n / 4);
+    let mid = 0.5 * n as f64 * s;
+    let tx: Vec<f64> = (0..16).map(|k| mid + k as f64 * s / 4.0).collect();
+    let ty = vec![d; tx.len()];
+    let kernel = Kernel::new(KernelKind::Gaussian, 0.1 * s);
+    let mut a = DirectSum::new(kernel);
+    a.prepare(&row);
+    let mut b = DirectSum::new(kernel);
+    b.prepare(&coarse);
+    let (ua, va) = eval(&a, &tx, &ty);
+    let (ub, vb) = eval(&b, &tx, &ty);
+    let e = (0..tx.len())
+        .map(|k| (ua[k] - ub[k]).hypot(va[k] - vb[k]))
+        .fold(0.0, f64::max);
+    e / (g / (2.0 * s))
+}
+
+#[test]
+fn coarsened_row_field_error_falls_as_the_new_period_predicts() {
+    // Four particles become two: the row's period becomes 4 s, and its field departs from the sheet's by
+    // O(exp(-2 pi d / (4 s))), while the original row's departure, O(exp(-2 pi d / s)), is far below.
+    let s = 0.01;
+    let ds = [0.04, 0.06, 0.08];
+    let e: Vec<f64> = ds.iter().map(|&d| coarsened_row_error(s, d)).collect();
+    let expected = 2.0 * std::f64::consts::PI / (4.0 * s);
+    for k in 0..2 {
+        let rate = (e[k] / e[k + 1]).ln() / (ds[k + 1] - ds[k]);
+        println!(
+            "d {} -> {} m: error {:.2e} -> {:.2e}, decay rate {rate:.1} /m (expected {expected:.1})",
+            ds[k],
+            ds[k + 1],
+            e[k],
+            e[k + 1]
+        );
+        assert!((rate / expected - 1.0).abs() < 0.05, "rate {rate}, expected {expected}");
+    }
+    assert!(e[0] < 1e-2);
+}
+
+#[test]
+fn coarsening_makes_the_count_grow_with_the_log_of_the_extent() {
+    // A straight sheet behind the body, from its tail out to `extent` m, 0.1 core radii apart (a slow
+    // trailing edge's spacing); coarsened until nothing changes.
+    let count = |extent: f64| {
+        let s = 0.1 * DELTA;
+        let n = (extent / s) as usize;
+        let mut p = Particles {
+            x: (0..n).map(|k| 1.0 + k as f64 * s).collect(),
+            y: vec![0.0; n],
+            gamma: vec![1e-4; n],
+        };
+        let mut far = FarWake::new(coarsening(0.05, 0.1, 0.5 * DELTA), n);
+        while far.apply(&mut p, &BODY_X, &BODY_Y).coarsened > 0 {}
+        (n, p.len())
+    };
+    let (n1, c1) = count(1.0);
+    let (n10, c10) = count(10.0);
+    let (n100, c100) = count(100.0);
+    println!("sheet of {n1}, {n10}, {n100} particles coarsened to {c1}, {c10}, {c100}");
+    // Each decade of extent adds about the same number of particles.
+    let (first, second) = ((c10 - c1) as f64, (c100 - c10) as f64);
+    assert!((second / first - 1.0).abs() < 0.3, "{first} then {second}");
+    assert!(c100 < n100 / 100);
+}
+
+#[test]
+fn coarsening_spares_the_body_s_neighbourhood_the_newest_and_mixed_signs() {
+    // Eight particles of one sign within a core radius of (x0, 0.5), 0.5 m above the unit body.
+    let cluster = |x0: f64, sign: f64| Particles {
+        x: (0..8).map(|k| x0 + 1e-3 * (k % 3) as f64).collect(),
+        y: (0..8).map(|k| 0.5 + 1e-3 * (k / 3) as f64).collect(),
+        gamma: vec![sign * 1e-4; 8],
+    };
+    let apply = |prm: FarWakeParams, mut p: Particles| {
+        let r = FarWake::new(prm, p.len()).apply(&mut p, &BODY_X, &BODY_Y);
+        (r.coarsened, p.len())
+    };
+    assert_eq!(apply(coarsening(0.1, 0.1, DELTA), cluster(0.5, 1.0)), (2, 4));
+    assert_eq!(
+        apply(coarsening(0.6, 0.1, DELTA), cluster(0.5, 1.0)),
+        (0, 8),
+        "within the distance"
+    );
+    let mut newest = coarsening(0.1, 0.1, DELTA);
+    if let Some(c) = newest.coarsen.as_mut() {
+        c.after = 5;
+    }
+    assert_eq!(apply(newest, cluster(0.5, 1.0)), (0, 8), "three old ones are not four");
+    let mut mixed = cluster(0.5, 1.0);
+    for k in (0..8).step_by(2) {
+        mixed.gamma[k] = -mixed.gamma[k];
+    }
+    assert_eq!(
+        apply(coarsening(0.1, 0.1, DELTA), mixed.clone()),
+        (2, 4),
+        "each sign in fours of its own"
+    );
+    let mut three = mixed.clone();
+    three.gamma[7] = -three.gamma[7];
+    assert_eq!(
+        apply(coarsening(0.1, 0.1, DELTA), three).0,
+        1,
+        "five of one sign, three of the other"
+    );
 }

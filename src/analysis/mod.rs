@@ -1,11 +1,14 @@
 //! Analysis of a run: the body frame and swimming velocity (the crate docs' conventions), and window
-//! statistics by FFT (mean forward velocity, dominant frequency, amplitude). Reused by `run` and by sweeps;
-//! [`compare`] measures how far one run is from another on them.
+//! statistics by FFT (mean forward velocity, dominant frequency, amplitude), and the tests of the
+//! quasi-steady stopping rule (`stopping.rs`). Reused by `run` and by sweeps; [`compare`] measures how far
+//! one run is from another on them.
 
 pub mod compare;
 mod spectrum;
+mod stopping;
 
 pub use spectrum::{Spectrum, dominant_frequency};
+pub use stopping::{MIN_PERIODS, at_rest, windows_agree};
 
 /// The body's mean frame: centroid of the nodes and the mean orientation.
 #[derive(Debug, Clone, Copy, PartialEq)]
