@@ -486,7 +486,13 @@ impl QuasiNewton {
         }
         // c = R^-1 Q^T (-r).
         for j in 0..kept {
-            self.c[j] = -self.q.column(j).iter().zip(&self.residual).map(|(q, r)| q * r).sum::<f64>();
+            self.c[j] = -self
+                .q
+                .column(j)
+                .iter()
+                .zip(&self.residual)
+                .map(|(q, r)| q * r)
+                .sum::<f64>();
         }
         for j in (0..kept).rev() {
             let mut cj = self.c[j];

@@ -126,6 +126,8 @@ fn wake_accuracy_with(
     let with_duration = |case: &Case| {
         let mut case = case.clone();
         case.numerics.duration = plan.duration_s;
+        // The criteria read the whole duration: a quasi-steady stop would end a run early.
+        case.numerics.stop = crate::config::StopRule::Duration;
         // summary.json's window, at most the run (a quick run is shorter than the 2^14 steps).
         case.analysis.window_steps = case.analysis.window_steps.min(case.total_steps());
         case.validate().map(|()| case)
@@ -320,6 +322,7 @@ mod tests {
         // The values are those of df711b7, where the default case had them.
         let reference = reference_case().unwrap();
         assert_eq!(reference.wake.merge_after, 400);
+        assert!(!reference.wake.coarsen);
         assert_eq!(reference.wake.tolerance, 1e-6);
         assert_eq!(reference.numerics.duration, 60.0);
         assert_eq!(AccuracyPlan::new(&reference, true).duration_s, 15.0);
