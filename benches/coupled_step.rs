@@ -98,7 +98,15 @@ impl Swimmer {
         self.actuator.active_moment(next, t_new, shape, &mut self.moment);
         let report = self
             .coupler
-            .step(&mut self.beam, &mut self.fluid, &mut self.body, t_new, self.dt, &self.moment, None)
+            .step(
+                &mut self.beam,
+                &mut self.fluid,
+                &mut self.body,
+                t_new,
+                self.dt,
+                &self.moment,
+                None,
+            )
             .unwrap();
         self.beam.commit();
         self.fluid.commit();

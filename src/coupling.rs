@@ -268,6 +268,7 @@ impl Coupler {
         self.fy.copy_from_slice(&self.fluid_fy);
         self.quasi_newton.clear();
         let mut report = CoupledStep::default();
+        let mut previous_residual = f64::INFINITY;
         loop {
             report.iterations += 1;
             self.add_drag(body);
@@ -296,9 +297,16 @@ impl Coupler {
                 self.reference.copy_from_slice(&self.answer);
                 body.fill_from(trial);
             } else {
+                // A residual that grew says the differences no longer describe the map (near the noise floor
+                // the structural Newton tolerance sets, they describe the noise): start them afresh, from a
+                // plain step.
+                if report.residual > previous_residual {
+                    self.quasi_newton.clear();
+                }
                 self.quasi_newton.next(&mut self.reference, &self.answer);
                 body.fill_from_interface(beam, dt, &self.reference, head);
             }
+            previous_residual = report.residual;
             let timed = self.fluid_time.start();
             let loads = fluid.solve(t_new, dt, &body.kinematics())?;
             self.fluid_time.stop(timed);
@@ -454,7 +462,7 @@ impl QuasiNewton {
         }
     }
 
-    /// Forgets the iterations of the last step.
+    /// Forgets the differences: those of the last step, or this step's when they stopped helping.
     fn clear(&mut self) {
         self.columns = 0;
         self.has_last = false;
@@ -486,7 +494,13 @@ impl QuasiNewton {
         }
         // c = R^-1 Q^T (-r).
         for j in 0..kept {
-            self.c[j] = -self.q.column(j).iter().zip(&self.residual).map(|(q, r)| q * r).sum::<f64>();
+            self.c[j] = -self
+                .q
+                .column(j)
+                .iter()
+                .zip(&self.residual)
+                .map(|(q, r)| q * r)
+                .sum::<f64>();
         }
         for j in (0..kept).rev() {
             let mut cj = self.c[j];
