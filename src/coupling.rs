@@ -12,6 +12,15 @@
 //! At convergence a_{k+1} = a_k, the extra term vanishes and the result is the coupled solution: M_add only
 //! changes the path, so converged results do not depend on it. Without it (`use_added_mass = false`) this is
 //! the plain partitioned loop, which diverges when the added mass exceeds the body's.
+//!
+//! With M_add the loop contracts, at about 0.34 per iteration on the default swimmer: what M_add leaves out
+//! is the circulatory response (the shed vortex and the Kutta condition), a few directions of the interface.
+//! The next a_k is therefore not the structure's last answer but that answer corrected by interface
+//! quasi-Newton ([`InterfaceAcceleration::QuasiNewton`], IQN-ILS): the differences of the step's residuals
+//! and answers give the residual's inverse Jacobian on their span. The fixed point and the stopping test
+//! are the plain loop's; the default swimmer needs 5 iterations a step instead of 10-12. The differences are
+//! kept within a step only (the state carried between steps stays the fluid loads), and start afresh when
+//! the residual grows, which near the noise floor of the structural Newton tolerance it does.
 
 use crate::analysis::BodyFrame;
 use crate::beam::{AddedMass, Beam, BeamError, BeamState, StepLoads, Support};
@@ -478,9 +487,13 @@ impl QuasiNewton {
                 self.drop_column(0);
             }
             let k = self.columns;
-            for i in 0..self.residual.len() {
-                self.v[(i, k)] = self.residual[i] - self.last_residual[i];
-                self.w[(i, k)] = answer[i] - self.last_answer[i];
+            let differences = self.residual.iter().zip(&self.last_residual).map(|(r, last)| r - last);
+            for (v, d) in self.v.column_mut(k).iter_mut().zip(differences) {
+                *v = d;
+            }
+            let differences = answer.iter().zip(&self.last_answer).map(|(a, last)| a - last);
+            for (w, d) in self.w.column_mut(k).iter_mut().zip(differences) {
+                *w = d;
             }
             self.columns += 1;
         }
@@ -535,7 +548,8 @@ impl QuasiNewton {
                 }
             }
             let rest = self.q.column(kept).norm();
-            if !(rest > QR_FILTER * norm) {
+            // Written so that a NaN norm drops the column too.
+            if rest.partial_cmp(&(QR_FILTER * norm)) != Some(std::cmp::Ordering::Greater) {
                 self.drop_column(col);
                 // The columns after `col` moved down by one: the ones already in Q point one too far.
                 for s in &mut self.source[..kept] {

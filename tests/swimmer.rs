@@ -76,11 +76,12 @@ fn added_mass_operator_makes_the_coupling_converge() {
         "with M_add: mean {} max {worst} iterations per step",
         total as f64 / 100.0
     );
-    // 10.9 on average and 13 at most with the lattice shedding rule, whose new particle sits 0.14 panels from
-    // the last collocation point (the quarter-panel rule's half a panel took 8 to 12): the circulatory
-    // response, which M_add leaves out, is the stronger the nearer it is.
+    // The plain loop took 10.9 on average and 13 at most with the lattice shedding rule, whose new particle
+    // sits 0.14 panels from the last collocation point (the quarter-panel rule's half a panel took 8 to 12):
+    // the circulatory response, which M_add leaves out, is the stronger the nearer it is. The quasi-Newton
+    // acceleration, which learns that response within the step, takes 5 ([`swimfsi::coupling`]).
     assert!(
-        total <= 12 * 100 && worst <= 15,
+        total <= 6 * 100 && worst <= 8,
         "mean {} max {worst} iterations",
         total as f64 / 100.0
     );
