@@ -12,6 +12,15 @@
 //! At convergence a_{k+1} = a_k, the extra term vanishes and the result is the coupled solution: M_add only
 //! changes the path, so converged results do not depend on it. Without it (`use_added_mass = false`) this is
 //! the plain partitioned loop, which diverges when the added mass exceeds the body's.
+//!
+//! With M_add the loop contracts, at about 0.34 per iteration on the default swimmer: what M_add leaves out
+//! is the circulatory response (the shed vortex and the Kutta condition), a few directions of the interface.
+//! The next a_k is therefore not the structure's last answer but that answer corrected by interface
+//! quasi-Newton ([`InterfaceAcceleration::QuasiNewton`], IQN-ILS): the differences of the step's residuals
+//! and answers give the residual's inverse Jacobian on their span. The fixed point and the stopping test
+//! are the plain loop's; the default swimmer needs 5 iterations a step instead of 10-12. The differences are
+//! kept within a step only (the state carried between steps stays the fluid loads), and start afresh when
+//! the residual grows, which near the noise floor of the structural Newton tolerance it does.
 
 use crate::analysis::BodyFrame;
 use crate::beam::{AddedMass, Beam, BeamError, BeamState, StepLoads, Support};
@@ -268,6 +277,7 @@ impl Coupler {
         self.fy.copy_from_slice(&self.fluid_fy);
         self.quasi_newton.clear();
         let mut report = CoupledStep::default();
+        let mut previous_residual = f64::INFINITY;
         loop {
             report.iterations += 1;
             self.add_drag(body);
@@ -296,9 +306,16 @@ impl Coupler {
                 self.reference.copy_from_slice(&self.answer);
                 body.fill_from(trial);
             } else {
+                // A residual that grew says the differences no longer describe the map (near the noise floor
+                // the structural Newton tolerance sets, they describe the noise): start them afresh, from a
+                // plain step.
+                if report.residual > previous_residual {
+                    self.quasi_newton.clear();
+                }
                 self.quasi_newton.next(&mut self.reference, &self.answer);
                 body.fill_from_interface(beam, dt, &self.reference, head);
             }
+            previous_residual = report.residual;
             let timed = self.fluid_time.start();
             let loads = fluid.solve(t_new, dt, &body.kinematics())?;
             self.fluid_time.stop(timed);
@@ -454,7 +471,7 @@ impl QuasiNewton {
         }
     }
 
-    /// Forgets the iterations of the last step.
+    /// Forgets the differences: those of the last step, or this step's when they stopped helping.
     fn clear(&mut self) {
         self.columns = 0;
         self.has_last = false;
@@ -470,9 +487,13 @@ impl QuasiNewton {
                 self.drop_column(0);
             }
             let k = self.columns;
-            for i in 0..self.residual.len() {
-                self.v[(i, k)] = self.residual[i] - self.last_residual[i];
-                self.w[(i, k)] = answer[i] - self.last_answer[i];
+            let differences = self.residual.iter().zip(&self.last_residual).map(|(r, last)| r - last);
+            for (v, d) in self.v.column_mut(k).iter_mut().zip(differences) {
+                *v = d;
+            }
+            let differences = answer.iter().zip(&self.last_answer).map(|(a, last)| a - last);
+            for (w, d) in self.w.column_mut(k).iter_mut().zip(differences) {
+                *w = d;
             }
             self.columns += 1;
         }
@@ -527,7 +548,8 @@ impl QuasiNewton {
                 }
             }
             let rest = self.q.column(kept).norm();
-            if !(rest > QR_FILTER * norm) {
+            // Written so that a NaN norm drops the column too.
+            if rest.partial_cmp(&(QR_FILTER * norm)) != Some(std::cmp::Ordering::Greater) {
                 self.drop_column(col);
                 // The columns after `col` moved down by one: the ones already in Q point one too far.
                 for s in &mut self.source[..kept] {
