@@ -411,7 +411,11 @@ fn body_error(p: &Particles, reference: &(Vec<f64>, Vec<f64>)) -> f64 {
 
 #[test]
 fn far_wake_follows_the_case() {
-    let off = Case::from_toml_str("[wake]\nfreeze = false\nremove = false\nmerge = false\n", "t").unwrap();
+    let off = Case::from_toml_str(
+        "[wake]\nfreeze = false\nremove = false\nmerge = false\ncoarsen = false\n",
+        "t",
+    )
+    .unwrap();
     assert!(!FarWakeParams::from_case(&off).is_active());
     let on = Case::from_toml_str("[wake]\nfreeze = true\nremove = true\nmerge = true\n", "t").unwrap();
     let prm = FarWakeParams::from_case(&on);
@@ -420,6 +424,17 @@ fn far_wake_follows_the_case() {
     assert_eq!(prm.merge_distance, Some(on.wake.merge_distance));
     assert_eq!(prm.merge_radius, on.wake.merge_radius * on.wake.core_radius);
     assert_eq!(prm.merge_after, on.wake.merge_after);
+    let w = &on.wake;
+    assert_eq!(
+        prm.coarsen,
+        w.coarsen.then_some(Coarsening {
+            distance: w.coarsen_distance,
+            spacing_ratio: w.coarsen_spacing_ratio,
+            min_spacing: w.coarsen_min_spacing * w.core_radius,
+            after: w.coarsen_after,
+        })
+    );
+    assert!(prm.coarsen.is_some(), "the default coarsens");
 }
 
 #[test]
