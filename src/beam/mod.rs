@@ -38,8 +38,8 @@
 //! by Newton with the consistent tangent (1 - alpha_B) M / (beta dt^2) + M_A / (beta dt^2) + dF/dq +
 //! gamma / (beta dt) dF/dv, factorised by a dense in-place LU. The factors are a step's: the matrix of its
 //! first correction serves its later Newton iterations and the solves of its coupling iterations (modified
-//! Newton; the residual is always the current one, so only the path changes), and is refactored from the
-//! current tangent when a correction with it reduces the residual less than tenfold. The fluid added mass M_A (translational DOFs
+//! Newton; the residual is always the current one, so only the path changes); a correction with it that
+//! reduces the residual less than tenfold is undone and made again from the current tangent, refactored. The fluid added mass M_A (translational DOFs
 //! only) enters at full weight: it is part of the load at t_{n+1}, and vanishes when the coupling has
 //! converged (a_{n+1} = a_ref). A step whose Newton does not converge is solved once more from the same
 //! predictor with backtracking (a correction that raises the residual is halved until it lowers it, at most

@@ -4,6 +4,7 @@
 use super::assembly::{Dyn, Eval};
 use super::{Beam, BeamError, StepLoads};
 use crate::linalg as lu;
+use std::cmp::Ordering::Less;
 
 /// What a step's Newton solve did.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -18,8 +19,8 @@ pub struct StepReport {
 /// Halvings of a Newton correction that raised the residual, at most, before it is taken as it is.
 const MAX_BACKTRACKS: usize = 8;
 
-/// The slowest residual reduction per Newton correction accepted from a step's reused matrix factors before
-/// they are refactored with the current tangent (dimensionless).
+/// The slowest residual reduction per Newton correction accepted from a step's reused matrix factors; a
+/// slower one is undone and made again with the current tangent (dimensionless).
 const STALE_FACTORS_RATE: f64 = 0.1;
 
 /// Whether a residual that can no longer be reduced is acceptable: within a factor 1e3 of the tolerance.
@@ -131,15 +132,37 @@ impl Beam {
         let mut it = 0;
         let mut at_round_off = false;
         let mut previous = f64::INFINITY;
-        // The residual the last correction started from (none yet in this solve).
+        // The residual the last correction started from, and whether that correction was made with reused
+        // factors (none yet in this solve).
         let mut contracted_from = f64::INFINITY;
+        let mut last_reused = false;
         loop {
             self.update_rates(eval);
             // Residual alone first: the tangent is assembled only when another correction is needed.
             let mut res = self.assemble(eval, false);
+            // Modified Newton within a step: the matrix of the step's first correction serves its later
+            // Newton and coupling iterations (over a step the tangent moves by O(dt) against the inertia and
+            // added mass that dominate it). A correction made with it that did not reduce the residual
+            // tenfold is undone, and Newton goes on from where it was with the current tangent: so reused
+            // factors never take a path full Newton would not.
+            let undo =
+                last_reused && res > tol && res.partial_cmp(&(STALE_FACTORS_RATE * contracted_from)) != Some(Less);
+            if undo {
+                self.ws.delta += &self.ws.step;
+                self.sync_trial_q();
+                self.pin_head(eval.loads.head);
+                self.update_rates(eval);
+                res = self.assemble(eval, false);
+                self.ws.step_factors = false;
+                previous = res;
+                // An undone correction is no Newton iteration: it does not count against the limit.
+                it -= 1;
+            }
             let mut backtracks = 0;
+            // Back where it was, there is no correction to halve.
             while backtrack
-                && res.partial_cmp(&previous) != Some(std::cmp::Ordering::Less)
+                && !undo
+                && res.partial_cmp(&previous) != Some(Less)
                 && !stalled_ok(res, tol)
                 && previous.is_finite()
                 && backtracks < MAX_BACKTRACKS
@@ -175,11 +198,8 @@ impl Beam {
                     residual: res,
                 });
             }
-            // Modified Newton within a step: the matrix of the step's first correction serves its later
-            // Newton and coupling iterations (over a step the tangent moves by O(dt) against the inertia and
-            // added mass that dominate it), until a correction with it reduces the residual too slowly.
-            let stalled = res > STALE_FACTORS_RATE * contracted_from;
-            if !self.ws.step_factors || stalled {
+            last_reused = self.ws.step_factors;
+            if !last_reused {
                 self.assemble(eval, true);
                 if eval.loads.head.is_some() {
                     for i in 0..3 {
