@@ -145,7 +145,9 @@ impl Beam {
             // added mass that dominate it). A correction made with it that did not reduce the residual
             // tenfold is undone, and Newton goes on from where it was with the current tangent: so reused
             // factors never take a path full Newton would not.
-            if last_reused && res > tol && res.partial_cmp(&(STALE_FACTORS_RATE * contracted_from)) != Some(Less) {
+            let undo =
+                last_reused && res > tol && res.partial_cmp(&(STALE_FACTORS_RATE * contracted_from)) != Some(Less);
+            if undo {
                 self.ws.delta += &self.ws.step;
                 self.sync_trial_q();
                 self.pin_head(eval.loads.head);
@@ -157,7 +159,9 @@ impl Beam {
                 it -= 1;
             }
             let mut backtracks = 0;
+            // Back where it was, there is no correction to halve.
             while backtrack
+                && !undo
                 && res.partial_cmp(&previous) != Some(Less)
                 && !stalled_ok(res, tol)
                 && previous.is_finite()
