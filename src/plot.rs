@@ -106,7 +106,35 @@ pub struct Label {
     pub color: (u8, u8, u8),
 }
 
-/// A line chart: axes with labelled units, lines, fills, text labels and a legend.
+/// The shape of a [`Marker`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MarkerShape {
+    /// A disc.
+    Circle,
+    /// A triangle pointing up.
+    Triangle,
+    /// A square.
+    Square,
+    /// A diagonal cross (always drawn as strokes).
+    Cross,
+}
+
+/// A symbol at a data position, drawn over the lines.
+#[derive(Debug, Clone)]
+pub struct Marker {
+    /// Position in data units; markers outside the chart's ranges are not drawn.
+    pub at: (f64, f64),
+    /// Its shape.
+    pub shape: MarkerShape,
+    /// RGB colour.
+    pub color: (u8, u8, u8),
+    /// Filled, or only its outline.
+    pub filled: bool,
+    /// Half its width (px).
+    pub size: u32,
+}
+
+/// A line chart: axes with labelled units, lines, fills, markers, text labels and a legend.
 #[derive(Debug, Clone)]
 pub struct LineChart {
     /// Title above the plot; empty for none.
@@ -123,6 +151,10 @@ pub struct LineChart {
     pub series: Vec<Series>,
     /// Filled areas, drawn before the lines.
     pub fills: Vec<Fill>,
+    /// Point symbols, drawn over the lines.
+    pub markers: Vec<Marker>,
+    /// Legend entries for marker shapes (text, shape), drawn in grey after the series' entries.
+    pub marker_legend: Vec<(String, MarkerShape)>,
     /// Text labels, drawn last.
     pub labels: Vec<Label>,
     /// Horizontal reference lines (y, RGB), thin.
@@ -148,6 +180,8 @@ impl LineChart {
             y_range,
             series: Vec::new(),
             fills: Vec::new(),
+            markers: Vec::new(),
+            marker_legend: Vec::new(),
             labels: Vec::new(),
             hlines: Vec::new(),
             size: (1200, 800),
@@ -293,6 +327,44 @@ impl LineChart {
                 }
             }
         }
+        for m in &self.markers {
+            let inside = m.at.0 >= x0 && m.at.0 <= x1 && m.at.1 >= y0 && m.at.1 <= y1;
+            if !inside {
+                continue;
+            }
+            let color = RGBColor(m.color.0, m.color.1, m.color.2);
+            let style = if m.filled {
+                color.filled()
+            } else {
+                color.stroke_width(2)
+            };
+            let (at, r) = (m.at, m.size as i32);
+            match m.shape {
+                MarkerShape::Circle => chart.draw_series(std::iter::once(Circle::new(at, r, style))),
+                MarkerShape::Triangle => chart.draw_series(std::iter::once(TriangleMarker::new(at, r + 1, style))),
+                MarkerShape::Square => chart.draw_series(std::iter::once(
+                    EmptyElement::at(at) + Rectangle::new([(-r, -r), (r, r)], style),
+                )),
+                MarkerShape::Cross => chart.draw_series(std::iter::once(Cross::new(at, r, color.stroke_width(2)))),
+            }
+            .map_err(e)?;
+        }
+        for (text, shape) in &self.marker_legend {
+            let grey = RGBColor(GREY_LEGEND.0, GREY_LEGEND.1, GREY_LEGEND.2);
+            let style = grey.filled();
+            let entry = chart
+                .draw_series(std::iter::once(EmptyElement::at((x0, y0))))
+                .map_err(e)?
+                .label(text.clone());
+            match shape {
+                MarkerShape::Circle => entry.legend(move |(x, y)| Circle::new((x + 15, y), 6, style)),
+                MarkerShape::Triangle => entry.legend(move |(x, y)| TriangleMarker::new((x + 15, y), 7, style)),
+                MarkerShape::Square => {
+                    entry.legend(move |(x, y)| Rectangle::new([(x + 9, y - 6), (x + 21, y + 6)], style))
+                }
+                MarkerShape::Cross => entry.legend(move |(x, y)| Cross::new((x + 15, y), 6, grey.stroke_width(2))),
+            };
+        }
         for l in &self.labels {
             let color = RGBColor(l.color.0, l.color.1, l.color.2);
             let style = TextStyle::from((FAMILY, l.size).into_font()).color(&color).pos(
@@ -305,7 +377,7 @@ impl LineChart {
                 .draw_series(std::iter::once(Text::new(l.text.clone(), l.at, style)))
                 .map_err(e)?;
         }
-        if self.series.iter().any(|s| !s.label.is_empty()) {
+        if self.series.iter().any(|s| !s.label.is_empty()) || !self.marker_legend.is_empty() {
             chart
                 .configure_series_labels()
                 .position(SeriesLabelPosition::UpperRight)
@@ -318,6 +390,9 @@ impl LineChart {
         Ok(())
     }
 }
+
+/// The grey of the marker legend's symbols.
+const GREY_LEGEND: (u8, u8, u8) = (90, 90, 90);
 
 /// Splits a polyline at non-finite points and clips it to y in [lo, hi] (segments crossing a bound end on it).
 fn clip_pieces(points: &[(f64, f64)], (lo, hi): (f64, f64)) -> Vec<Vec<(f64, f64)>> {

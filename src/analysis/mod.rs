@@ -1,9 +1,10 @@
 //! Analysis of a run: the body frame and swimming velocity (the crate docs' conventions), and window
 //! statistics by FFT (mean forward velocity, dominant frequency, amplitude), and the tests of the
-//! quasi-steady stopping rule (`stopping.rs`). Reused by `run` and by sweeps; [`compare`] measures how far
+//! quasi-steady stopping rule (`stopping.rs`); [`labels`] says which mode a finished run swims in. Reused by `run` and by sweeps; [`compare`] measures how far
 //! one run is from another on them.
 
 pub mod compare;
+pub mod labels;
 mod spectrum;
 mod stopping;
 

@@ -1,20 +1,25 @@
 //! `swimfsi reproduce FIGURE`: the paper's tables and figures from presets (Table 1 and the figures of the paper's §3), each writing its
 //! data and its picture. Full presets use the paper's resolution and 2^14-step windows; `--quick` variants use
-//! coarse grids and short runs. One item is the project's own: `wake-accuracy` measures
-//! the default case against the preset of the wake settings before issue 17.
+//! coarse grids and short runs. Two items are the project's own: `wake-accuracy` measures
+//! the default case against the preset of the wake settings before issue 17, and `sensitivity` the Fig. 6a
+//! landmarks under refinement in space and time.
 //!
 //! Part of the application (feature `cli`), not of the library: every item ends in a picture, and its data
 //! are the library's sweeps, natural frequencies and stability chart put together for one figure.
 
 use crate::Case;
+use crate::analysis::compare::SampledRun;
 use crate::coupling::fluid_loaded_frequencies;
 use crate::sweep::{Sweep, SweepOptions, SweepProgress, run_sweep};
-use crate::viz::{SweepCurves, plot_sweep_curves};
+use crate::viz::{SweepCurves, Table};
 use anyhow::{Context, bail};
 use std::fmt::Write as _;
 use std::path::Path;
 use std::sync::Arc;
 
+mod fig2;
+mod sensitivity;
+mod swept;
 mod wake_accuracy;
 
 /// The reproducible items.
@@ -22,6 +27,8 @@ mod wake_accuracy;
 pub enum Figure {
     /// Table 1: fluid-loaded natural frequencies.
     Table1,
+    /// Fig. 2 and 3: the Fig. 2 case's spine, velocities and vorticity, first-mode phase and final state.
+    Fig2,
     /// Fig. 4: the heave rig's tail-to-head amplitude ratio.
     Fig4,
     /// Fig. 5: V-bar of the travelling wave against its frequency.
@@ -34,6 +41,8 @@ pub enum Figure {
     Fig7,
     /// Fig. 8: stability chart of the reduced model.
     Fig8,
+    /// The Fig. 6a landmarks at the paper's resolution, with 40 elements and with dt halved: sensitivity.csv, .md.
+    Sensitivity,
     /// The default case against the preset reference_wake (the wake before issue 17): accuracy.json, .md.
     WakeAccuracy,
 }
@@ -68,10 +77,103 @@ fn run_preset(
         jobs,
         shard: None,
         retry_failed: false,
-        progress,
+        progress: Some(Arc::new(ExpectedCost::new(figure, out, &sweep, jobs, progress))),
     };
     run_sweep(&sweep, &options)?;
     Ok(sweep)
+}
+
+/// CPU seconds per simulated second of the default case on one core, measured at commit 0bf8d3f over 60 s
+/// (53.7 s CPU; docs/reproduction.md, "Cost"). The swept figures' points cost about as much: same body, same
+/// resolution, a wake of similar size.
+const CPU_PER_SIMULATED_SECOND: f64 = 0.9;
+
+/// Says, before a swept figure's first point runs, how many points it will run and their expected CPU time
+/// (from [`CPU_PER_SIMULATED_SECOND`]); forwards everything to the command line's progress.
+struct ExpectedCost {
+    figure: Figure,
+    out: std::path::PathBuf,
+    /// A point's case: its duration, stopping rule and window bound a point's length.
+    case: Case,
+    jobs: usize,
+    inner: Option<Arc<dyn SweepProgress>>,
+}
+
+impl ExpectedCost {
+    /// The announcement of `sweep` run into `out` by `jobs` parallel runs, forwarding to `inner`.
+    fn new(figure: Figure, out: &Path, sweep: &Sweep, jobs: usize, inner: Option<Arc<dyn SweepProgress>>) -> Self {
+        ExpectedCost {
+            figure,
+            out: out.to_path_buf(),
+            case: sweep.points.first().map(|p| p.case.clone()).unwrap_or_default(),
+            jobs: jobs.max(1),
+            inner,
+        }
+    }
+
+    /// The shortest and longest run of a point (s): a quasi-steady point stops at the earliest when its body is
+    /// at rest after one window, or when two windows agree.
+    fn run_length_s(&self) -> (f64, f64) {
+        let n = &self.case.numerics;
+        let window_s = self.case.analysis.window_steps as f64 * n.dt;
+        match n.stop {
+            crate::config::StopRule::Duration => (n.duration, n.duration),
+            _ => (window_s.min(n.duration), n.duration),
+        }
+    }
+}
+
+/// A CPU or wall time (s) in the unit that reads best: minutes below two hours, hours above.
+fn hours_or_minutes(seconds: f64) -> String {
+    if seconds < 7200.0 {
+        format!("{:.0} min", (seconds / 60.0).ceil())
+    } else {
+        format!("{:.1} h", seconds / 3600.0)
+    }
+}
+
+impl SweepProgress for ExpectedCost {
+    fn start(&self, points: usize, to_run: usize) {
+        let (shortest, longest) = self.run_length_s();
+        let cpu_s = |s: f64| to_run as f64 * s * CPU_PER_SIMULATED_SECOND;
+        let span = if shortest < longest {
+            format!(
+                "{} to {} of CPU (each point {shortest:.2} to {longest:.0} s of simulated time)",
+                hours_or_minutes(cpu_s(shortest)),
+                hours_or_minutes(cpu_s(longest))
+            )
+        } else {
+            format!(
+                "{} of CPU ({longest:.0} s of simulated time a point)",
+                hours_or_minutes(cpu_s(longest))
+            )
+        };
+        eprintln!(
+            "{:?}: {points} points in {}, {} already done; {to_run} to run, {} at a time. Expected: {span}, \
+             at most about {} of wall time, from the default case's {CPU_PER_SIMULATED_SECOND} CPU s per \
+             simulated second measured on one core. The sweep is resumable: rerun the command to continue.",
+            self.figure,
+            self.out.display(),
+            points - to_run,
+            self.jobs,
+            hours_or_minutes(cpu_s(longest) / self.jobs.min(to_run.max(1)) as f64),
+        );
+        if let Some(p) = &self.inner {
+            p.start(points, to_run);
+        }
+    }
+
+    fn point(&self, done: usize, to_run: usize, id: &str, outcome: &crate::sweep::PointOutcome) {
+        if let Some(p) = &self.inner {
+            p.point(done, to_run, id, outcome);
+        }
+    }
+
+    fn finish(&self) {
+        if let Some(p) = &self.inner {
+            p.finish();
+        }
+    }
 }
 
 /// Reproduces `figure` into `out` with `jobs` parallel runs; returns the text to show (the table of Table 1,
@@ -86,6 +188,7 @@ pub fn reproduce(
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     match figure {
         Figure::Table1 => table1(out),
+        Figure::Fig2 => fig2::fig2(out, quick),
         Figure::Fig8 => {
             let spec = crate::delay::chart::ChartSpec::default();
             let chart = crate::delay::chart::Chart::compute(&spec)?;
@@ -97,8 +200,10 @@ pub fn reproduce(
             fig4(&sweep, out)
         }
         Figure::WakeAccuracy => wake_accuracy::wake_accuracy(out, quick, jobs, progress),
+        Figure::Sensitivity => sensitivity::sensitivity(out, quick, jobs, progress),
         _ => {
-            run_preset(figure, out, quick, jobs, progress)?;
+            let sweep = run_preset(figure, out, quick, jobs, progress)?;
+            let points = swept::label_points(&sweep, out)?;
             let f1 = Case::default().analysis.first_natural_frequency;
             let (y_column, y_label, x_label, x_scale) = match figure {
                 Figure::Fig5 => ("mean_velocity", "V-bar (m/s)", "f / F1", 1.0 / f1),
@@ -112,10 +217,32 @@ pub fn reproduce(
                 x_label: Some(x_label),
                 x_scale,
             };
-            plot_sweep_curves(out, &out.join(&name), &format!("{figure:?} (reproduced)"), &curves)?;
+            swept::plot_labelled(
+                out,
+                &out.join(&name),
+                &format!("{figure:?} (reproduced)"),
+                &curves,
+                &points,
+            )?;
             Ok(String::new())
         }
     }
+}
+
+/// A finished run's sampled V_par and tail motion up to `duration_s` (s) and its `summary.json`.
+fn load_run(dir: &Path, duration_s: f64) -> anyhow::Result<(SampledRun, serde_json::Value)> {
+    let path = dir.join("timeseries.csv");
+    let table = Table::read(&path)?;
+    let column = |name: &str| -> anyhow::Result<Vec<f64>> { Ok(table.column(table.col(name, &path)?)) };
+    let t = column("t_s")?;
+    // A reused longer run's samples after the item's end are left out.
+    let n = t.partition_point(|&t| t <= duration_s * (1.0 + 1e-12));
+    let run = SampledRun::from_columns(&t[..n], &column("v_par_m_s")?[..n], &column("tail_lateral_m")?[..n])
+        .with_context(|| format!("{}", path.display()))?;
+    let summary_path = dir.join("summary.json");
+    let text = std::fs::read_to_string(&summary_path).with_context(|| format!("reading {}", summary_path.display()))?;
+    let summary = serde_json::from_str(&text).with_context(|| format!("{}", summary_path.display()))?;
+    Ok((run, summary))
 }
 
 /// Table 1 at the paper's resolution and refined, next to the paper's values; returns the table.

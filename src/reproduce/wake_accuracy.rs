@@ -8,10 +8,9 @@
 //! passed, and the runs' CPU and wall times from their summary.json.
 
 use crate::Case;
-use crate::analysis::compare::{AccuracyCriteria, Criterion, SampledRun, compare_runs};
+use crate::analysis::compare::{AccuracyCriteria, Criterion, compare_runs};
 use crate::coupling::fluid_loaded_frequencies;
 use crate::sweep::{PointOutcome, SweepProgress, run_or_resume};
-use crate::viz::Table;
 use anyhow::{Context, bail};
 use rayon::prelude::*;
 use std::fmt::Write as _;
@@ -97,22 +96,6 @@ fn finished_run_covers(dir: &Path, case: &Case) -> bool {
     longer && stored == *case
 }
 
-/// A run's time series up to `duration_s` (s) from DIR/timeseries.csv, and its summary.json.
-fn load_run(dir: &Path, duration_s: f64) -> anyhow::Result<(SampledRun, serde_json::Value)> {
-    let path = dir.join("timeseries.csv");
-    let table = Table::read(&path)?;
-    let column = |name: &str| -> anyhow::Result<Vec<f64>> { Ok(table.column(table.col(name, &path)?)) };
-    let t = column("t_s")?;
-    // A reused longer run's samples after the item's end are left out.
-    let n = t.partition_point(|&t| t <= duration_s * (1.0 + 1e-12));
-    let run = SampledRun::from_columns(&t[..n], &column("v_par_m_s")?[..n], &column("tail_lateral_m")?[..n])
-        .with_context(|| format!("{}", path.display()))?;
-    let summary_path = dir.join("summary.json");
-    let text = std::fs::read_to_string(&summary_path).with_context(|| format!("reading {}", summary_path.display()))?;
-    let summary = serde_json::from_str(&text).with_context(|| format!("{}", summary_path.display()))?;
-    Ok((run, summary))
-}
-
 /// The item with `reference` and `default` run for `plan.duration_s` into `out`/reference and `out`/default
 /// and compared on `plan.criteria`; returns the table to show.
 fn wake_accuracy_with(
@@ -196,8 +179,8 @@ fn wake_accuracy_with(
         bail!("{}", failures.join("\n"));
     }
 
-    let (reference_run, reference_summary) = load_run(&out.join("reference"), plan.duration_s)?;
-    let (default_run, default_summary) = load_run(&out.join("default"), plan.duration_s)?;
+    let (reference_run, reference_summary) = super::load_run(&out.join("reference"), plan.duration_s)?;
+    let (default_run, default_summary) = super::load_run(&out.join("default"), plan.duration_s)?;
     let f = fluid_loaded_frequencies(&runs[0].1)?;
     if f.len() < 2 {
         bail!("the reference body has fewer than two fluid-loaded bending modes");

@@ -17,6 +17,7 @@
 mod animate;
 pub mod scene;
 pub mod stability;
+pub mod vorticity;
 
 pub use animate::{AnimateOptions, animate};
 pub use stability::{stability_chart, write_stability_chart};
@@ -354,13 +355,27 @@ pub fn body_frame_shape(x: &[f64], y: &[f64]) -> Vec<(f64, f64)> {
         .collect()
 }
 
-/// The spine at 8 phases of the last period, from the snapshots nearest to t_end - T + k T / 8 (Fig. 2a).
-/// Returns the chart and a note when the snapshots are too sparse for 8 distinct phases.
+/// The spine at 8 phases of the last period, from the snapshots nearest to t_end - T + k T / 8 (Fig. 2a),
+/// T the run's period (`summary.json`). Returns the chart and a note when the snapshots are too sparse for 8
+/// distinct phases.
 pub fn spine_chart(run: &RunData) -> Result<(LineChart, Option<String>), VizError> {
+    let t_end = run.snapshots()?.entries.last().map_or(0.0, |e| e.t);
+    let period = run.summary_f64("period_s");
+    spine_chart_ending(run, t_end, period, "the last period")
+}
+
+/// The spine at 8 phases of the period `period` (s) that ends at `t_end` (s), from the snapshots nearest to
+/// t_end - T + k T / 8, rigid motion removed; `which` names the period in the title (e.g. "the last
+/// period"). Without a period (`None`, or not positive) the snapshot nearest `t_end` alone is drawn.
+pub fn spine_chart_ending(
+    run: &RunData,
+    t_end: f64,
+    period: Option<f64>,
+    which: &str,
+) -> Result<(LineChart, Option<String>), VizError> {
     let snaps = run.snapshots()?;
     let entries = &snaps.entries;
-    let t_end = entries.last().map_or(0.0, |e| e.t);
-    let period = run.summary_f64("period_s").filter(|p| p.is_finite() && *p > 0.0);
+    let period = period.filter(|p| p.is_finite() && *p > 0.0);
     let mut note = None;
     let mut picks: Vec<(usize, f64)> = Vec::new();
     match period {
@@ -382,9 +397,15 @@ pub fn spine_chart(run: &RunData) -> Result<(LineChart, Option<String>), VizErro
             }
         }
         None => {
-            let e = entries.last().expect("non-empty");
+            let e = entries
+                .iter()
+                .min_by(|a, b| (a.t - t_end).abs().total_cmp(&(b.t - t_end).abs()))
+                .expect("non-empty");
             picks.push((e.snapshot, 0.0));
-            note = Some("spine: the run has no period (flat tail signal): drew the last snapshot only".into());
+            note = Some(format!(
+                "spine: no period (flat tail signal): drew the snapshot at {:.3} s only",
+                e.t
+            ));
         }
     }
     let mut series = Vec::new();
@@ -395,7 +416,7 @@ pub fn spine_chart(run: &RunData) -> Result<(LineChart, Option<String>), VizErro
         all.extend(pts.iter().copied());
         let label = match period {
             Some(_) => format!("t = {i}/8 T (snapshot at {phase:.3} T)"),
-            None => "last snapshot".to_string(),
+            None => "one snapshot".to_string(),
         };
         let mut s = Series::new(label, PHASE_COLOURS[i % 8], pts);
         s.width = 3;
@@ -404,7 +425,7 @@ pub fn spine_chart(run: &RunData) -> Result<(LineChart, Option<String>), VizErro
     let xr = padded_range(all.iter().map(|p| p.0), 0.05);
     let yr = padded_range(all.iter().map(|p| p.1), 0.6);
     let title = match period {
-        Some(p) => format!("Spine over the last period T = {p:.4} s, rigid motion removed"),
+        Some(p) => format!("Spine over {which}, T = {p:.4} s to t = {t_end:.2} s, rigid motion removed"),
         None => "Spine, rigid motion removed".into(),
     };
     let mut c = LineChart::new(
@@ -540,6 +561,24 @@ pub struct SweepCurves<'a> {
 /// Draws `curves.y_column` against the first swept parameter of `dir/results.csv` (finished points), one
 /// line per value of the second, into `stem.{png,svg}`; returns the files written.
 pub fn plot_sweep_curves(dir: &Path, stem: &Path, title: &str, curves: &SweepCurves) -> Result<Vec<PathBuf>, VizError> {
+    let (c, _) = sweep_curves_chart(dir, title, curves)?;
+    if let Some(parent) = stem.parent() {
+        std::fs::create_dir_all(parent).map_err(|source| VizError::Io {
+            path: parent.to_path_buf(),
+            source,
+        })?;
+    }
+    c.write_png_and_svg(stem)?;
+    Ok(vec![stem.with_extension("png"), stem.with_extension("svg")])
+}
+
+/// The chart of [`plot_sweep_curves`], and each line's value of the second swept parameter (0 when there is
+/// none) with its colour.
+pub fn sweep_curves_chart(
+    dir: &Path,
+    title: &str,
+    curves: &SweepCurves,
+) -> Result<(LineChart, Vec<(f64, (u8, u8, u8))>), VizError> {
     let path = dir.join("results.csv");
     let table = Table::read(&path)?;
     let first = table.col("id", &path)? + 1;
@@ -577,6 +616,7 @@ pub fn plot_sweep_curves(dir: &Path, stem: &Path, title: &str, curves: &SweepCur
     let yr = padded_range(all.iter().map(|p| p.1), 0.08);
     let x_label = curves.x_label.map_or_else(|| axis_label(&xkey), str::to_string);
     let mut c = LineChart::new(title, x_label, curves.y_label, xr, yr);
+    let mut colours = Vec::new();
     for (i, (g, mut pts)) in groups.into_iter().enumerate() {
         pts.sort_by(|a, b| a.0.total_cmp(&b.0));
         let label = gkey.as_ref().map_or(String::new(), |k| {
@@ -588,17 +628,12 @@ pub fn plot_sweep_curves(dir: &Path, stem: &Path, title: &str, curves: &SweepCur
             };
             format!("{k} = {g}{u}")
         });
-        c.series.push(Series::new(label, PHASE_COLOURS[(i * 3) % 8], pts));
+        let colour = PHASE_COLOURS[(i * 3) % 8];
+        colours.push((g, colour));
+        c.series.push(Series::new(label, colour, pts));
     }
     c.hlines.push((0.0, GREY));
-    if let Some(parent) = stem.parent() {
-        std::fs::create_dir_all(parent).map_err(|source| VizError::Io {
-            path: parent.to_path_buf(),
-            source,
-        })?;
-    }
-    c.write_png_and_svg(stem)?;
-    Ok(vec![stem.with_extension("png"), stem.with_extension("svg")])
+    Ok((c, colours))
 }
 
 /// An axis label for a case key: the key and its unit where known.

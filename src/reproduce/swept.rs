@@ -1,0 +1,272 @@
+//! The swimmer's swept figures (Fig. 5, 6a, 6b, 7): every finished point labelled with what it is
+//! ([`crate::analysis::labels`]: mode, swims or not, quasi-steady or not, when its final mode took over) in
+//! `labels.csv`, and the figure drawn with the mode of each point as its marker.
+
+use crate::Case;
+use crate::analysis::labels::{RunLabels, SWIMMING_SPEED, label_run};
+use crate::coupling::fluid_loaded_frequencies;
+use crate::plot::{Marker, MarkerShape};
+use crate::sweep::Sweep;
+use crate::viz::{SweepCurves, sweep_curves_chart};
+use anyhow::Context;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// A finished point and its labels.
+#[derive(Debug, Clone)]
+pub struct LabelledPoint {
+    /// The point's id (its directory under `points/`).
+    pub id: String,
+    /// The effective value of each swept parameter, in the sweep's order.
+    pub values: Vec<f64>,
+    /// `summary.json`.
+    pub summary: serde_json::Value,
+    /// What the point is.
+    pub labels: RunLabels,
+}
+
+/// The header of `labels.csv` after the swept keys.
+const LABEL_COLUMNS: [&str; 12] = [
+    "mean_velocity",
+    "frequency_hz",
+    "frequency_over_f1",
+    "period_over_t1",
+    "mode",
+    "swims",
+    "quasi_steady",
+    "takeover_s",
+    "stop_reason",
+    "stopped_at_s",
+    "wake_particles",
+    "cpu_time_s",
+];
+
+/// The fluid-loaded natural frequencies of a point's free body (Hz), computed once per distinct body.
+struct NaturalFrequencies(Vec<(String, Vec<f64>)>);
+
+impl NaturalFrequencies {
+    fn of(&mut self, case: &Case) -> anyhow::Result<&[f64]> {
+        // The frequencies depend on the structure and the fluid's density only.
+        let key = format!("{:?} {}", case.structure, case.fluid.density);
+        let at = match self.0.iter().position(|(k, _)| *k == key) {
+            Some(i) => i,
+            None => {
+                let f = fluid_loaded_frequencies(case)?;
+                anyhow::ensure!(!f.is_empty(), "the body has no fluid-loaded bending mode");
+                self.0.push((key, f));
+                self.0.len() - 1
+            }
+        };
+        Ok(&self.0[at].1)
+    }
+}
+
+/// Labels every finished point of `sweep` in `out` (a point is finished when its `summary.json` exists)
+/// and writes `out/labels.csv`; returns the labelled points in the sweep's order.
+pub fn label_points(sweep: &Sweep, out: &Path) -> anyhow::Result<Vec<LabelledPoint>> {
+    let mut natural = NaturalFrequencies(Vec::new());
+    let mut points = Vec::new();
+    for p in &sweep.points {
+        let dir = out.join("points").join(&p.id);
+        if !dir.join("summary.json").is_file() {
+            continue;
+        }
+        let (series, summary) = super::load_run(&dir, f64::INFINITY)?;
+        let number = |k: &str| summary[k].as_f64().unwrap_or(f64::NAN);
+        let labels = label_run(
+            number("mean_velocity"),
+            number("frequency_hz"),
+            &series,
+            natural.of(&p.case)?,
+        );
+        points.push(LabelledPoint {
+            id: p.id.clone(),
+            values: p.values.clone(),
+            summary,
+            labels,
+        });
+    }
+    let header: Vec<&str> = std::iter::once("id")
+        .chain(sweep.parameters.iter().map(|p| p.key.as_str()))
+        .chain(LABEL_COLUMNS)
+        .collect();
+    let mut csv = header.join(",") + "\n";
+    for p in &points {
+        csv.push_str(&p.id);
+        for v in &p.values {
+            write!(csv, ",{v}").expect("writing to a string");
+        }
+        let field = |k: &str| match &p.summary[k] {
+            serde_json::Value::Null => String::new(),
+            serde_json::Value::String(s) => s.clone(),
+            v => v.to_string(),
+        };
+        let optional = |v: Option<String>| v.unwrap_or_default();
+        let l = &p.labels;
+        let row = [
+            field("mean_velocity"),
+            field("frequency_hz"),
+            l.frequency_over_f1.to_string(),
+            field("period_over_t1"),
+            optional(l.mode.map(|m| m.to_string())),
+            l.swims.to_string(),
+            field("quasi_steady"),
+            optional(l.takeover_s.map(|t| t.to_string())),
+            field("stop_reason"),
+            field("stopped_at_s"),
+            field("wake_particles"),
+            field("cpu_time_s"),
+        ];
+        for f in row {
+            write!(csv, ",{f}").expect("writing to a string");
+        }
+        csv.push('\n');
+    }
+    let path = out.join("labels.csv");
+    crate::io::write_atomic(&path, csv.as_bytes()).with_context(|| format!("writing {}", path.display()))?;
+    Ok(points)
+}
+
+/// The marker of a mode: a disc for mode 1, a triangle for 2, a square for 3 and above, a cross for a point
+/// that does not swim.
+fn marker_shape(labels: &RunLabels) -> MarkerShape {
+    match (labels.swims, labels.mode) {
+        (false, _) | (_, None) => MarkerShape::Cross,
+        (true, Some(1)) => MarkerShape::Circle,
+        (true, Some(2)) => MarkerShape::Triangle,
+        (true, Some(_)) => MarkerShape::Square,
+    }
+}
+
+/// Draws `curves` of the sweep in `out` into `stem.{png,svg}` with a marker per labelled point: its shape
+/// the mode ([`marker_shape`]), its colour its curve's, filled when the window is quasi-steady.
+pub fn plot_labelled(
+    out: &Path,
+    stem: &Path,
+    title: &str,
+    curves: &SweepCurves,
+    points: &[LabelledPoint],
+) -> anyhow::Result<Vec<PathBuf>> {
+    let (mut chart, groups) = sweep_curves_chart(out, title, curves)?;
+    for p in points {
+        let y = p.summary[curves.y_column].as_f64().unwrap_or(f64::NAN);
+        let group = p.values.get(1).copied().unwrap_or(0.0);
+        let color = groups
+            .iter()
+            .find(|(g, _)| g.to_bits() == group.to_bits())
+            .map_or((0, 0, 0), |(_, c)| *c);
+        chart.markers.push(Marker {
+            at: (p.values[0] * curves.x_scale, y),
+            shape: marker_shape(&p.labels),
+            color,
+            filled: p.summary["quasi_steady"].as_bool() == Some(true),
+            size: 5,
+        });
+    }
+    chart.marker_legend = vec![
+        ("mode 1".into(), MarkerShape::Circle),
+        ("mode 2".into(), MarkerShape::Triangle),
+        ("mode 3+".into(), MarkerShape::Square),
+        (format!("V-bar <= {SWIMMING_SPEED} m/s"), MarkerShape::Cross),
+    ];
+    chart.labels.push(crate::plot::Label {
+        at: (
+            chart.x_range.0 + 0.2 * (chart.x_range.1 - chart.x_range.0),
+            chart.y_range.1 - 0.04 * (chart.y_range.1 - chart.y_range.0),
+        ),
+        text: "hollow: window not quasi-steady".into(),
+        size: 18,
+        color: (90, 90, 90),
+    });
+    chart.write_png_and_svg(stem)?;
+    Ok(vec![stem.with_extension("png"), stem.with_extension("svg")])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::viz::SweepCurves;
+
+    /// A point's files as a run leaves them: a tail moving at `f_hz` (after `switch_s` at `f_late_hz`) and
+    /// a summary with the window's statistics.
+    fn write_point(dir: &Path, f_hz: f64, f_late_hz: f64, switch_s: f64, v_bar: f64, quasi_steady: bool) {
+        std::fs::create_dir_all(dir).unwrap();
+        let mut csv = String::from("t_s,v_par_m_s,tail_lateral_m\n");
+        for i in 0..3000 {
+            let t = i as f64 * 0.01;
+            let f = if t < switch_s { f_hz } else { f_late_hz };
+            writeln!(csv, "{t},{v_bar},{}", 0.01 * (std::f64::consts::TAU * f * t).sin()).unwrap();
+        }
+        std::fs::write(dir.join("timeseries.csv"), csv).unwrap();
+        let summary = serde_json::json!({
+            "mean_velocity": v_bar, "frequency_hz": f_late_hz, "period_over_t1": 1.0,
+            "quasi_steady": quasi_steady, "stop_reason": "duration", "stopped_at_s": 30.0,
+            "wake_particles": 1000, "cpu_time_s": 1.5,
+        });
+        std::fs::write(dir.join("summary.json"), summary.to_string()).unwrap();
+    }
+
+    /// Three finished points (mode 1, mode 2 after a switch at 15 s, at rest) and one unfinished: labels.csv
+    /// has a row per finished point with the labels computed from the case's own natural frequencies, and the
+    /// picture's legend names the markers.
+    #[test]
+    fn finished_points_are_labelled_and_drawn_with_their_modes() {
+        let out = std::env::temp_dir().join(format!("swimfsi-swept-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&out);
+        let text = "[sweep]\n[[sweep.parameter]]\nkey = \"actuation.feedback.delay_over_t1\"\n\
+                    values = [0.5, 1.0, 1.5, 2.0]\n[case]\nactuation.kind = \"feedback\"\n";
+        let sweep = Sweep::from_toml_str(text, "test sweep", None).unwrap();
+        let natural = fluid_loaded_frequencies(&sweep.points[0].case).unwrap();
+        let (f1, f2) = (natural[0], natural[1]);
+        let dir = |i: usize| out.join("points").join(&sweep.points[i].id);
+        write_point(&dir(0), f1, f1, f64::INFINITY, 0.2, true);
+        write_point(&dir(1), f1, f2, 15.0, 1.3, false);
+        write_point(&dir(2), f1, f1, f64::INFINITY, 0.001, true);
+        let points = label_points(&sweep, &out).unwrap();
+        assert_eq!(points.len(), 3);
+        let rows: Vec<Vec<String>> = std::fs::read_to_string(out.join("labels.csv"))
+            .unwrap()
+            .lines()
+            .map(|l| l.split(',').map(str::to_string).collect())
+            .collect();
+        assert_eq!(rows.len(), 4);
+        let col = |name: &str| rows[0].iter().position(|h| h == name).unwrap();
+        let (mode, swims, takeover) = (col("mode"), col("swims"), col("takeover_s"));
+        assert_eq!(rows[1][col("id")], sweep.points[0].id);
+        assert_eq!((rows[1][mode].as_str(), rows[1][swims].as_str()), ("1", "true"));
+        assert_eq!((rows[2][mode].as_str(), rows[2][swims].as_str()), ("2", "true"));
+        let at: f64 = rows[2][takeover].parse().unwrap();
+        assert!(
+            (at - 15.0).abs() <= 0.5 * crate::analysis::labels::TAKEOVER_WINDOW_S,
+            "{at}"
+        );
+        assert_eq!((rows[3][mode].as_str(), rows[3][swims].as_str()), ("1", "false"));
+        assert!(rows[1][takeover].is_empty() && rows[3][takeover].is_empty());
+        let ratio: f64 = rows[2][col("frequency_over_f1")].parse().unwrap();
+        assert!((ratio - f2 / f1).abs() < 1e-12);
+
+        let mut results = String::from("index,id,actuation.feedback.delay_over_t1,status,mean_velocity\n");
+        for (i, p) in sweep.points.iter().enumerate() {
+            let (status, v) = if i < 3 {
+                ("finished", [0.2, 1.3, 0.001][i].to_string())
+            } else {
+                ("failed", String::new())
+            };
+            writeln!(results, "{i},{},{},{status},{v}", p.id, p.values[0]).unwrap();
+        }
+        std::fs::write(out.join("results.csv"), results).unwrap();
+        let curves = SweepCurves {
+            y_column: "mean_velocity",
+            y_label: "V-bar (m/s)",
+            x_label: Some("tau / T1"),
+            x_scale: 1.0,
+        };
+        let files = plot_labelled(&out, &out.join("fig"), "test", &curves, &points).unwrap();
+        let svg = std::fs::read_to_string(&files[1]).unwrap();
+        for text in ["mode 1", "mode 2", "mode 3+", "hollow: window not quasi-steady"] {
+            assert!(svg.contains(text), "{text}");
+        }
+        assert!(std::fs::read(&files[0]).unwrap().starts_with(b"\x89PNG"));
+        std::fs::remove_dir_all(&out).unwrap();
+    }
+}
