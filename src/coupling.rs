@@ -601,10 +601,19 @@ pub fn case_support(case: &crate::Case) -> Support {
 /// eta.
 pub fn fluid_loaded_frequencies_supported(case: &crate::Case, support: Support) -> Result<Vec<f64>, CouplingError> {
     let params = crate::beam::BeamParams::from_case(case);
+    let m = straight_body_added_mass(case)?;
+    Ok(crate::beam::natural_frequencies_supported(&params, Some(&m), support)?)
+}
+
+/// The potential-flow added mass (kg/m, 2(N+1) square, ordered x0, y0, x1, y1, ...) of the case's straight
+/// body on the x axis, head at the origin: the operator of [`fluid_loaded_frequencies`] and of the linear
+/// stability model ([`crate::onset`]).
+pub fn straight_body_added_mass(case: &crate::Case) -> Result<DMatrix<f64>, CouplingError> {
+    let params = crate::beam::BeamParams::from_case(case);
     let n = params.nodes();
     let x: Vec<f64> = (0..n).map(|i| params.length * i as f64 / (n - 1) as f64).collect();
     let y = vec![0.0; n];
     let mut m = DMatrix::zeros(2 * n, 2 * n);
     added_mass(&x, &y, case.fluid.density, &mut m)?;
-    Ok(crate::beam::natural_frequencies_supported(&params, Some(&m), support)?)
+    Ok(m)
 }

@@ -60,6 +60,8 @@
 //!   Figs. 6-7 in §3.3) and the parallel, resumable parameter studies that run them.
 //! - [`delay`] (§3.4, Eq. 8, Fig. 8): linear delay systems, semi-discretization and D-subdivision stability
 //!   charts of the delayed damped oscillator.
+//! - [`onset`] (§3.4 for the full model): the linear stability of the straight body in its fluid-loaded
+//!   modes under the delayed feedback (`swimfsi onset`): which modes grow, how fast, at which frequency.
 //! - [`config`] (the parameters of §2 and §3): the case file (TOML), its defaults (the paper's swimmer under
 //!   the feedback of Fig. 2) and validation.
 //! - [`state`], [`cost`], [`run`], [`checkpoint`], [`io`], and with the feature `cli` `viz`, `plot` and `cli` (not in the
@@ -68,7 +70,7 @@
 //!   command line.
 //!
 //! The modules form layers, each importing only from the layers before it: `state`, `cost`, `config`,
-//! `analysis`, `delay` (plain data and mathematics); `beam`, `wake`; `fluid`; `coupling`, `actuation`; `sim`; `io`;
+//! `analysis`, `delay` (plain data and mathematics); `beam`, `wake`; `fluid`; `coupling`, `actuation`; `onset`, `sim`; `io`;
 //! `checkpoint`; `run`; `sweep`; and, with the feature `cli`, `plot`, `viz`, `reproduce`, `cli`.
 
 pub mod actuation;
@@ -84,6 +86,7 @@ pub mod delay;
 pub mod fluid;
 pub mod io;
 mod linalg;
+pub mod onset;
 #[cfg(feature = "cli")]
 pub mod plot;
 #[cfg(feature = "cli")]

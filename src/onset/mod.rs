@@ -1,0 +1,65 @@
+//! Linear stability of the full model about the straight body at rest (`swimfsi onset`): which bending modes
+//! the delayed curvature feedback destabilises, how fast they grow, at which frequency, and where along
+//! tau/T1 the body starts to swim.
+//!
+//! - [`LinearModel`] ([`model`]): the case's own fluid-loaded modes and, projected on them, the Kelvin–Voigt
+//!   damping and the feedback's generalised force, each taken from the code the time stepper runs (the
+//!   natural-spline curvature, the element's active-moment work, the added-mass operator), with their
+//!   departures from the uniform continuum measured ([`ModalProjection`]).
+//! - [`ModalDde`] ([`roots`]): the modal delay system xi'' + D xi' + K xi = B xi(t - tau) and its
+//!   characteristic roots, by Newton on the characteristic equation's branches (coupled when the projection
+//!   couples the modes) and, independently, by Chebyshev collocation of the delay equation.
+//! - [`OnsetChart`] ([`chart`]): the rightmost root of each mode over a grid of eta, chi and tau/T1, the delay
+//!   rounded to whole time steps as a run rounds it, and the tau/T1 windows where each mode is unstable and
+//!   where a mode other than the first grows fastest.
+//!
+//! This is the paper's Eq. 8 (§3.4) once per mode, with the coefficients of the case's discretisation
+//! instead of one fitted oscillator. It leaves out the wake (the circulation shed at the trailing edge and
+//! its forces, zero at rest to first order), the friction drag and every non-linear effect, so
+//! it predicts where and in which mode the straight body becomes unstable and how fast a small bend grows,
+//! not the amplitude or the speed it swims at.
+
+pub mod chart;
+pub mod model;
+pub mod roots;
+
+pub use chart::{OnsetChart, OnsetRow, OnsetSpec, Window, WindowKind, delay_steps_of};
+pub use model::{LinearModel, ModalProjection};
+pub use roots::{ModalDde, Root, scalar_roots};
+
+/// Errors of the onset analysis.
+#[derive(Debug, thiserror::Error)]
+pub enum OnsetError {
+    /// The number of modes is not available.
+    #[error(
+        "onset: {asked} modes asked for, the case's discretisation has {available} bending modes (allowed: 1..={available})"
+    )]
+    Modes { asked: usize, available: usize },
+    /// A modal matrix has the wrong shape.
+    #[error("onset: the modal {what} matrix is {rows}x{cols}, it must be {modes}x{modes}")]
+    Shape {
+        what: &'static str,
+        rows: usize,
+        cols: usize,
+        modes: usize,
+    },
+    /// A value is not finite.
+    #[error("onset: {what} has a non-finite entry")]
+    NonFinite { what: &'static str },
+    /// The delay is negative or not finite.
+    #[error("onset: delay tau = {tau} s must be finite and >= 0")]
+    Delay { tau: f64 },
+    /// A swept parameter is out of range.
+    #[error("onset: {what} = {value} is not allowed ({rule})")]
+    Parameter {
+        what: &'static str,
+        value: f64,
+        rule: &'static str,
+    },
+    /// The structural model could not be built.
+    #[error(transparent)]
+    Beam(#[from] crate::beam::BeamError),
+    /// The added mass could not be computed.
+    #[error(transparent)]
+    Coupling(#[from] crate::coupling::CouplingError),
+}

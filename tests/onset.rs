@@ -1,0 +1,317 @@
+//! The linear stability model of `swimfsi onset` (src/onset/): its modal projection, its two root finders
+//! against each other and against the semi-discretization of src/delay, and the undamped closed form.
+
+use nalgebra::{Complex, DMatrix};
+use std::f64::consts::PI;
+use swimfsi::delay::{DelaySystem, SdConfig, dsubdivision::undamped_branch};
+use swimfsi::onset::{LinearModel, ModalDde, OnsetChart, OnsetSpec, WindowKind, scalar_roots};
+
+fn default_model() -> (swimfsi::Case, LinearModel) {
+    let case = swimfsi::Case::default();
+    let model = LinearModel::from_case(&case, 4).expect("model of the default case");
+    (case, model)
+}
+
+fn scalar(k: f64, c: f64, b: f64, tau: f64) -> ModalDde {
+    ModalDde {
+        stiffness: DMatrix::from_element(1, 1, k),
+        damping: DMatrix::from_element(1, 1, c),
+        feedback: DMatrix::from_element(1, 1, b),
+        tau,
+    }
+}
+
+/// The rightmost growth rate of one scalar oscillator.
+fn growth(k: f64, c: f64, b: f64, tau: f64) -> f64 {
+    scalar_roots(k, c, b, tau)[0].re
+}
+
+/// Collocation nodes enough for spectral accuracy of the rightmost roots: a few nodes per radian of the
+/// fastest oscillation over the delay.
+fn nodes_for(tau: f64, omega: f64) -> usize {
+    30 + (tau * omega).ceil() as usize
+}
+
+#[test]
+fn feedback_projects_on_the_modes_as_chi_over_ei_times_the_modal_stiffness() {
+    // Default case and a finer, stiffer body: the natural spline through the nodes is the beam's own
+    // piecewise-cubic deflection when the rotations are condensed (it minimises the bending energy with free
+    // ends), so the spline curvature is the element's; the rotary inertia (1/420) is what departs from it.
+    let mut other = swimfsi::Case::default();
+    other.structure.elements = 32;
+    other.structure.bending_stiffness = 45.0;
+    for case in [swimfsi::Case::default(), other] {
+        let model = LinearModel::from_case(&case, 4).unwrap();
+        let p = &model.projection;
+        for (n, r) in p.feedback_diagonal_ratio.iter().enumerate() {
+            assert!((r - 1.0).abs() < 1e-6, "mode {}: G EI / omega^2 = {r}", n + 1);
+        }
+        assert!(p.feedback_coupling < 1e-6, "feedback coupling {}", p.feedback_coupling);
+        // Kelvin–Voigt on bending: C = eta K_bending, and the bending modes carry no axial strain.
+        for (n, r) in p.damping_diagonal_ratio.iter().enumerate() {
+            assert!((r - 1.0).abs() < 1e-9, "mode {}: D1 / omega^2 = {r}", n + 1);
+        }
+        assert!(p.damping_coupling < 1e-9 && p.stiffness_coupling < 1e-9, "{p:?}");
+        // The modes are the fluid-loaded ones of `swimfsi modes`.
+        let f = swimfsi::coupling::fluid_loaded_frequencies(&case).unwrap();
+        for n in 0..4 {
+            assert!((model.frequencies_hz[n] - f[n]).abs() < 1e-12 * f[n]);
+            let w = 2.0 * PI * f[n];
+            assert!((model.omega2[n] - w * w).abs() < 1e-9 * w * w, "mode {}", n + 1);
+        }
+    }
+}
+
+#[test]
+fn default_case_coupled_and_mode_by_mode_roots_agree() {
+    let (case, model) = default_model();
+    for steps in [150usize, 471, 1000] {
+        let sys = model.system(
+            case.structure.damping,
+            case.actuation.feedback.gain,
+            steps as f64 * case.numerics.dt,
+        );
+        let coupled = sys.roots_solved(true).unwrap();
+        let single = sys.roots_solved(false).unwrap();
+        for n in 0..4 {
+            let a = coupled.iter().find(|r| r.mode == n).unwrap().lambda;
+            let b = single.iter().find(|r| r.mode == n).unwrap().lambda;
+            assert!((a - b).norm() < 1e-10, "{steps} steps, mode {}: {a} vs {b}", n + 1);
+        }
+    }
+}
+
+#[test]
+fn undamped_boundaries_are_the_closed_form() {
+    // eta = 0: a root lambda = i omega needs e^(-i omega tau) = +-1, so delta - omega^2 = +-b: the stability
+    // boundaries along tau are tau = 2 j pi / sqrt(delta - b) and (2 j + 1) pi / sqrt(delta + b), stable in
+    // between from the first to the second (the paper's Eq. 8 with eta = 0; delay::dsubdivision's b_n).
+    let (case, model) = default_model();
+    let chi = 7.5;
+    let t1 = 1.0 / case.analysis.first_natural_frequency;
+    for n in 0..3 {
+        let delta = model.omega2[n];
+        let b = chi * model.feedback_per_gain[(n, n)];
+        let (w_minus, w_plus) = ((delta - b).sqrt(), (delta + b).sqrt());
+        let mut checked = 0;
+        for j in 0..40u32 {
+            let (start, end) = (2.0 * j as f64 * PI / w_minus, (2 * j + 1) as f64 * PI / w_plus);
+            if end > 3.0 * t1 {
+                break;
+            }
+            if start >= end {
+                continue;
+            }
+            for (tau, branch) in [(start, 2 * j), (end, 2 * j + 1)] {
+                if tau == 0.0 {
+                    continue;
+                }
+                // The independent closed form in b: b_n(tau) of the D-subdivision.
+                assert!(
+                    (undamped_branch(delta, branch, tau) - b).abs() < 1e-9 * delta,
+                    "branch {branch}"
+                );
+                // Bisection of the growth rate's sign change near tau.
+                let (mut lo, mut hi) = (tau * (1.0 - 2e-3), tau * (1.0 + 2e-3));
+                let glo = growth(delta, 0.0, b, lo);
+                assert!(
+                    glo * growth(delta, 0.0, b, hi) < 0.0,
+                    "mode {} no sign change at {tau}",
+                    n + 1
+                );
+                for _ in 0..60 {
+                    let mid = 0.5 * (lo + hi);
+                    if growth(delta, 0.0, b, mid) * glo > 0.0 {
+                        lo = mid;
+                    } else {
+                        hi = mid;
+                    }
+                }
+                assert!(
+                    (0.5 * (lo + hi) - tau).abs() < 1e-9 * tau,
+                    "mode {}: {} vs {tau}",
+                    n + 1,
+                    0.5 * (lo + hi)
+                );
+                checked += 1;
+            }
+            let mid = 0.5 * (start + end);
+            assert!(
+                growth(delta, 0.0, b, mid) < 0.0,
+                "mode {} stable inside ({start}, {end})",
+                n + 1
+            );
+        }
+        assert!(checked >= 3, "mode {}: only {checked} boundaries", n + 1);
+    }
+
+    // The chart finds the same windows from its grid (delays rounded to steps, ends interpolated linearly).
+    let spec = OnsetSpec {
+        damping: vec![0.0],
+        gain: vec![chi],
+        tau_over_t1: (1..=300).map(|k| 0.01 * k as f64).collect(),
+        dt: case.numerics.dt,
+        first_natural_frequency: case.analysis.first_natural_frequency,
+    };
+    let chart = OnsetChart::compute(&model, &spec).unwrap();
+    let delta = model.omega2[0];
+    let b = chi * model.feedback_per_gain[(0, 0)];
+    // The ends of the non-empty stable bands (2 j pi / sqrt(delta - b), (2 j + 1) pi / sqrt(delta + b)).
+    let ends: Vec<f64> = (0..4)
+        .filter(|&j| 2.0 * j as f64 / (delta - b).sqrt() < (2 * j + 1) as f64 / (delta + b).sqrt())
+        .map(|j| (2 * j + 1) as f64 * PI / (delta + b).sqrt() / t1)
+        .filter(|&x| x < 3.0)
+        .collect();
+    assert!(ends.len() >= 2, "{ends:?}");
+    let mode1: Vec<_> = chart
+        .windows
+        .iter()
+        .filter(|w| w.kind == WindowKind::Unstable && w.mode == 1)
+        .collect();
+    for e in ends {
+        // An unstable window of mode 1 starts at each end of a stable band.
+        assert!(
+            mode1.iter().any(|w| (w.from_tau_over_t1 - e).abs() < 0.01),
+            "no window starting at tau/T1 = {e}: {mode1:?}"
+        );
+    }
+}
+
+#[test]
+fn newton_and_collocation_agree_on_a_grid() {
+    let (case, model) = default_model();
+    let t1 = 1.0 / case.analysis.first_natural_frequency;
+    let mut worst: f64 = 0.0;
+    for eta in [0.0, 0.01] {
+        for chi in [2.5, 7.5] {
+            for tau_over_t1 in [0.3, 0.85, 1.4, 2.2] {
+                let tau = tau_over_t1 * t1;
+                for n in 0..3 {
+                    let (k, c, b) = (
+                        model.omega2[n],
+                        eta * model.damping_per_eta[(n, n)],
+                        chi * model.feedback_per_gain[(n, n)],
+                    );
+                    let newton = scalar_roots(k, c, b, tau);
+                    let sys = scalar(k, c, b, tau);
+                    let nodes = nodes_for(tau, k.sqrt());
+                    let colloc = sys.collocation_roots(nodes).unwrap();
+                    let diff = (newton[0] - colloc[0]).norm();
+                    worst = worst.max(diff);
+                    assert!(
+                        diff < 1e-8,
+                        "eta {eta} chi {chi} tau/T1 {tau_over_t1} mode {}: {} vs {}",
+                        n + 1,
+                        newton[0],
+                        colloc[0]
+                    );
+                    // Every collocation root within 2 1/s of the rightmost is one Newton found, where the
+                    // collocation resolves it (tau |lambda| well below the node count).
+                    let resolved = |z: &&Complex<f64>| z.re > colloc[0].re - 2.0 && tau * z.norm() < 0.5 * nodes as f64;
+                    for z in colloc.iter().filter(resolved) {
+                        assert!(
+                            newton.iter().any(|w| (w - z).norm() < 1e-6 * (1.0 + z.norm())),
+                            "eta {eta} chi {chi} tau/T1 {tau_over_t1} mode {}: collocation root {z} missed",
+                            n + 1
+                        );
+                    }
+                }
+            }
+        }
+    }
+    println!("largest difference of the rightmost roots: {worst:.2e} 1/s");
+}
+
+#[test]
+fn coupled_newton_agrees_with_collocation() {
+    // A deliberately coupled system (5% off-diagonal feedback and damping) is solved as one.
+    let (case, model) = default_model();
+    let t1 = 1.0 / case.analysis.first_natural_frequency;
+    let m = 3;
+    let mut sys = model.system(0.005, 7.5, 0.0);
+    sys.stiffness = sys.stiffness.view((0, 0), (m, m)).into_owned();
+    sys.damping = sys.damping.view((0, 0), (m, m)).into_owned();
+    sys.feedback = sys.feedback.view((0, 0), (m, m)).into_owned();
+    for i in 0..m {
+        for j in 0..m {
+            if i != j {
+                let s = (sys.feedback[(i, i)] * sys.feedback[(j, j)]).sqrt();
+                sys.feedback[(i, j)] = 0.05 * s * if i < j { 1.0 } else { -0.7 };
+                sys.damping[(i, j)] = 0.05 * (sys.damping[(i, i)] * sys.damping[(j, j)]).sqrt();
+            }
+        }
+    }
+    assert!(sys.coupling() > 0.04);
+    for tau_over_t1 in [0.63, 1.15, 1.9] {
+        sys.tau = tau_over_t1 * t1;
+        let newton = sys.roots().unwrap();
+        let colloc = sys
+            .collocation_roots(nodes_for(sys.tau, sys.stiffness[(m - 1, m - 1)].sqrt()))
+            .unwrap();
+        for z in colloc.iter().filter(|z| z.re > colloc[0].re - 1.0) {
+            let near = newton
+                .iter()
+                .map(|r| (r.lambda - z).norm())
+                .fold(f64::INFINITY, f64::min);
+            assert!(
+                near < 1e-8,
+                "tau/T1 {tau_over_t1}: collocation root {z}, nearest Newton root {near:.2e} away"
+            );
+        }
+        // The modes keep their identity under a weak coupling: the rightmost root of each mode stays near
+        // that mode's frequency band.
+        for r in sys.rightmost_per_mode().unwrap().into_iter().flatten() {
+            assert!(r.lambda.im > 0.0);
+        }
+    }
+}
+
+#[test]
+fn semi_discretization_confirms_the_growth_rates_at_its_order() {
+    // The Fig. 2 delay (471 steps) and two landmarks; src/delay's semi-discretization (order 3 interpolant,
+    // error O(dt^4)) of the same modal oscillators.
+    let (case, model) = default_model();
+    let (eta, chi) = (case.structure.damping, case.actuation.feedback.gain);
+    for steps in [471usize, 680, 1100] {
+        let tau = steps as f64 * case.numerics.dt;
+        let sys = model.system(eta, chi, tau);
+        let per_mode = sys.rightmost_per_mode().unwrap();
+        for n in 0..2 {
+            let exact = per_mode[n].unwrap().lambda;
+            let osc = DelaySystem::oscillator(
+                model.omega2[n],
+                eta * model.damping_per_eta[(n, n)],
+                chi * model.feedback_per_gain[(n, n)],
+                tau,
+            )
+            .unwrap();
+            let error =
+                |r: f64| (osc.semi_discretize(&SdConfig::new(3, tau / r)).unwrap().growth_rate() - exact.re).abs();
+            let (coarse, fine) = (error(100.0), error(200.0));
+            println!(
+                "{steps} steps, mode {}: lambda = {exact}, SD errors {coarse:.2e}, {fine:.2e}",
+                n + 1
+            );
+            assert!(fine < 2e-5, "{steps} steps, mode {}: SD error {fine:e}", n + 1);
+            // Fourth order, once the error is above round-off.
+            if fine > 1e-11 {
+                assert!(coarse / fine > 10.0, "order: {coarse:e} -> {fine:e}");
+            }
+        }
+    }
+}
+
+#[test]
+fn roots_solve_the_characteristic_equation() {
+    let sys = scalar(46.25, 0.23, 11.56, 0.58875);
+    for r in scalar_roots(46.25, 0.23, 11.56, 0.58875).iter().take(6) {
+        let f = r * r + 0.23 * r + 46.25 - 11.56 * (-r * 0.58875).exp();
+        assert!(f.norm() < 1e-10 * (1.0 + r.norm_sqr()), "{r}: {f}");
+    }
+    // tau = 0: the oscillator with stiffness delta - b.
+    let z = scalar_roots(46.25, 0.23, 11.56, 0.0)[0];
+    assert!((z - Complex::new(-0.115, (46.25f64 - 11.56 - 0.115 * 0.115).sqrt())).norm() < 1e-12);
+    assert!(sys.validate().is_ok());
+    let bad = scalar(1.0, 0.0, 0.0, -1.0);
+    assert!(bad.roots().is_err());
+}
