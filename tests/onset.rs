@@ -54,9 +54,9 @@ fn feedback_projects_on_the_modes_as_chi_over_ei_times_the_modal_stiffness() {
         assert!(p.damping_coupling < 1e-9 && p.stiffness_coupling < 1e-9, "{p:?}");
         // The modes are the fluid-loaded ones of `swimfsi modes`.
         let f = swimfsi::coupling::fluid_loaded_frequencies(&case).unwrap();
-        for n in 0..4 {
-            assert!((model.frequencies_hz[n] - f[n]).abs() < 1e-12 * f[n]);
-            let w = 2.0 * PI * f[n];
+        for (n, &fn_hz) in f.iter().enumerate().take(4) {
+            assert!((model.frequencies_hz[n] - fn_hz).abs() < 1e-12 * fn_hz);
+            let w = 2.0 * PI * fn_hz;
             assert!((model.omega2[n] - w * w).abs() < 1e-9 * w * w, "mode {}", n + 1);
         }
     }
@@ -276,8 +276,8 @@ fn semi_discretization_confirms_the_growth_rates_at_its_order() {
         let tau = steps as f64 * case.numerics.dt;
         let sys = model.system(eta, chi, tau);
         let per_mode = sys.rightmost_per_mode().unwrap();
-        for n in 0..2 {
-            let exact = per_mode[n].unwrap().lambda;
+        for (n, root) in per_mode.iter().enumerate().take(2) {
+            let exact = root.unwrap().lambda;
             let osc = DelaySystem::oscillator(
                 model.omega2[n],
                 eta * model.damping_per_eta[(n, n)],

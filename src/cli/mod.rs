@@ -5,6 +5,7 @@ mod check;
 mod fluid;
 mod init;
 mod modes;
+mod onset;
 mod plot;
 mod progress;
 mod run;
@@ -113,6 +114,9 @@ enum Command {
     /// is empty when small b of that sign is already unstable (undamped case: the side opposite to the
     /// stable one, and both at tau/T1 = k/2) or no loss occurs within |b| <= b_limit * delta.
     Stability(stability::Args),
+    /// Linear stability of the straight body under the delayed feedback: growth rate and frequency of each
+    /// bending mode along tau/T1 (onset.csv, windows.csv, onset.json, plots/).
+    Onset(onset::Args),
     /// Draw a finished run (velocity, spine, wake, spectrum) or a sweep (V-bar per parameter), PNG + SVG.
     ///
     /// A run directory (has timeseries.csv) gives velocity, spectrum and, with snapshots, spine, wake and
@@ -150,6 +154,7 @@ pub fn main() -> ExitCode {
         Command::Check { case } => check::run(case.as_deref()),
         Command::Modes { case, vacuum, json } => modes::run(case.as_deref(), vacuum, json),
         Command::Stability(a) => stability::run(&a),
+        Command::Onset(a) => onset::run(&a),
         Command::Reproduce {
             figure,
             out,

@@ -155,8 +155,7 @@ impl OnsetChart {
                     .collect();
                 for (k, &t) in spec.tau_over_t1.iter().enumerate() {
                     let steps = delay_steps_of(t, spec.first_natural_frequency, spec.dt);
-                    for n in 0..m {
-                        let r = points[k][n];
+                    for (n, r) in points[k].iter().enumerate() {
                         rows.push(OnsetRow {
                             eta,
                             chi,
@@ -169,21 +168,23 @@ impl OnsetChart {
                         });
                     }
                 }
-                for n in 0..m {
-                    windows.extend(intervals(&spec.tau_over_t1, &growth[n], &growth[n]).into_iter().map(
-                        |(from, to, peak, at)| Window {
-                            eta,
-                            chi,
-                            kind: WindowKind::Unstable,
-                            mode: n + 1,
-                            from_tau_over_t1: from,
-                            to_tau_over_t1: to,
-                            peak_growth_rate_per_s: peak,
-                            peak_at_tau_over_t1: at,
-                        },
-                    ));
+                let mut add = |kind, n: usize, indicator: &[f64]| {
+                    let found = intervals(&spec.tau_over_t1, indicator, &growth[n]);
+                    windows.extend(found.into_iter().map(|(from, to, peak, at)| Window {
+                        eta,
+                        chi,
+                        kind,
+                        mode: n + 1,
+                        from_tau_over_t1: from,
+                        to_tau_over_t1: to,
+                        peak_growth_rate_per_s: peak,
+                        peak_at_tau_over_t1: at,
+                    }));
+                };
+                for (n, g) in growth.iter().enumerate() {
+                    add(WindowKind::Unstable, n, g);
                 }
-                for n in 0..m {
+                for (n, g) in growth.iter().enumerate() {
                     // Positive where mode n grows and outgrows every other mode.
                     let lead: Vec<f64> = (0..spec.tau_over_t1.len())
                         .map(|k| {
@@ -191,21 +192,10 @@ impl OnsetChart {
                                 .filter(|&o| o != n)
                                 .map(|o| growth[o][k])
                                 .fold(f64::NEG_INFINITY, f64::max);
-                            growth[n][k].min(growth[n][k] - others)
+                            g[k].min(g[k] - others)
                         })
                         .collect();
-                    windows.extend(intervals(&spec.tau_over_t1, &lead, &growth[n]).into_iter().map(
-                        |(from, to, peak, at)| Window {
-                            eta,
-                            chi,
-                            kind: WindowKind::Leading,
-                            mode: n + 1,
-                            from_tau_over_t1: from,
-                            to_tau_over_t1: to,
-                            peak_growth_rate_per_s: peak,
-                            peak_at_tau_over_t1: at,
-                        },
-                    ));
+                    add(WindowKind::Leading, n, &lead);
                 }
             }
         }

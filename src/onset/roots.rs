@@ -131,15 +131,13 @@ pub fn scalar_roots(k: f64, c: f64, b: f64, tau: f64) -> Vec<C> {
     seeds.extend(quadratic(k));
     seeds.extend(quadratic(k - b));
     seeds.extend(quadratic(k + b));
-    // Dense seeds along the imaginary axis up to where the oscillator can reach, a quarter branch apart.
+    // Seeds along the imaginary axis up to where the oscillator can reach, half a branch apart (the branch
+    // seeds below find the rest; the tests check nothing right of them is missed).
     let reach = (k.abs() + b.abs()).sqrt() + c.abs() + 1.0;
-    let spacing = (0.5 * PI / tau).min(0.25 * reach);
+    let spacing = (PI / tau).min(0.25 * reach);
     let count = ((1.5 * reach) / spacing).ceil() as usize + 1;
     for i in 0..=count {
-        let w = i as f64 * spacing;
-        for re in [0.5, -0.5 * c.abs() - 0.5] {
-            seeds.push(C::new(re, w));
-        }
+        seeds.push(C::new(0.0, i as f64 * spacing));
     }
     for s in seeds {
         if let Some(z) = newton(s, f) {
@@ -383,7 +381,7 @@ fn upper_sorted(values: impl Iterator<Item = C>) -> Vec<C> {
 /// MATLAB, `cheb`), with the diagonal as minus the off-diagonal row sums.
 fn chebyshev_differentiation(mm: usize) -> DMatrix<f64> {
     let x = DVector::from_fn(mm + 1, |j, _| (PI * j as f64 / mm as f64).cos());
-    let cw = |j: usize| (if j == 0 || j == mm { 2.0 } else { 1.0 }) * if j % 2 == 0 { 1.0 } else { -1.0 };
+    let cw = |j: usize| (if j == 0 || j == mm { 2.0 } else { 1.0 }) * if j.is_multiple_of(2) { 1.0 } else { -1.0 };
     let mut d = DMatrix::zeros(mm + 1, mm + 1);
     for i in 0..=mm {
         let mut sum = 0.0;

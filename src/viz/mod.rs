@@ -15,6 +15,7 @@
 //! [`stability`] writes the stability chart of the reduced delayed oscillator (`swimfsi stability`).
 
 mod animate;
+pub mod onset;
 pub mod scene;
 pub mod stability;
 

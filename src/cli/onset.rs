@@ -1,0 +1,212 @@
+//! `swimfsi onset [CASE] --out DIR`: the linear stability of the case's straight body under its delayed
+//! curvature feedback ([`crate::onset`]) over a grid of tau/T1, gain and damping; the files are those of
+//! [`crate::viz::onset`]. Every option is checked before any work starts.
+
+use crate::Case;
+use crate::config::ActuationKind;
+use crate::io::prepare_output_dir;
+use crate::onset::{LinearModel, OnsetChart, OnsetSpec, delay_steps_of};
+use crate::viz::onset::write_onset;
+use anyhow::{Context, bail};
+use std::path::PathBuf;
+
+/// Flags of `swimfsi onset`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Case file (TOML); without one, the embedded default (the Fig. 2 swimmer).
+    pub case: Option<PathBuf>,
+    /// Output directory.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Delays tau/T1 as FROM:TO:STEP (inclusive), FROM >= 0, TO > FROM, STEP > 0.
+    #[arg(long, default_value = "0.02:3:0.01", allow_hyphen_values = true)]
+    pub tau_over_t1: String,
+    /// Feedback gains chi, comma separated (default: the case's actuation.feedback.gain).
+    #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+    pub gain: Option<Vec<f64>>,
+    /// Kelvin–Voigt coefficients eta (s), comma separated (default: the case's structure.damping).
+    #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+    pub damping: Option<Vec<f64>>,
+    /// Bending modes in the model (their rows in onset.csv): 1 up to the discretisation's count.
+    #[arg(long, default_value_t = 4)]
+    pub modes: usize,
+    /// Overwrite the files of a previous `swimfsi onset` in --out.
+    #[arg(long)]
+    pub force: bool,
+}
+
+/// Most grid delays accepted (the chart's cost is linear in them).
+const MAX_DELAYS: usize = 100_000;
+
+/// Parses FROM:TO:STEP into the grid FROM, FROM + STEP, ... <= TO (+ a round-off allowance).
+fn parse_range(text: &str) -> anyhow::Result<Vec<f64>> {
+    let allowed = "FROM:TO:STEP with 0 <= FROM < TO and STEP > 0, e.g. 0.02:3:0.01";
+    let parts: Vec<&str> = text.split(':').collect();
+    let values: Option<Vec<f64>> = (parts.len() == 3)
+        .then(|| parts.iter().map(|p| p.trim().parse::<f64>().ok()).collect())
+        .flatten();
+    let Some([from, to, step]) = values.as_deref().map(|v| [v[0], v[1], v[2]]) else {
+        bail!("--tau-over-t1 {text:?}: not three numbers; allowed: {allowed}");
+    };
+    if !(from.is_finite() && to.is_finite() && step.is_finite() && from >= 0.0 && to > from && step > 0.0) {
+        bail!("--tau-over-t1 {text:?}: allowed: {allowed}");
+    }
+    let count = ((to - from) / step + 1e-9).floor() as usize + 1;
+    if count > MAX_DELAYS {
+        bail!("--tau-over-t1 {text:?}: {count} delays, at most {MAX_DELAYS} allowed");
+    }
+    // Each grid value from its index, so that 0.02 + k 0.01 does not accumulate round-off.
+    // Rounded to 1e-12 so that a grid value prints as typed (0.58, not 0.5800000000000001).
+    Ok((0..count)
+        .map(|k| ((from + k as f64 * step) * 1e12).round() / 1e12)
+        .collect())
+}
+
+fn check_list(option: &str, values: &[f64], rule: &str, ok: impl Fn(f64) -> bool) -> anyhow::Result<()> {
+    if values.is_empty() {
+        bail!("{option}: no value given; allowed: {rule}");
+    }
+    if let Some(v) = values.iter().find(|&&v| !ok(v)) {
+        bail!("{option} {v}: allowed: {rule}");
+    }
+    Ok(())
+}
+
+pub fn run(a: &Args) -> anyhow::Result<()> {
+    let case = Case::load(a.case.as_deref())?;
+    if case.actuation.kind == ActuationKind::Heave {
+        bail!(
+            "actuation.kind = \"heave\": the onset analysis is of the free body under delayed feedback; allowed: \
+             \"feedback\", \"wave\" or \"none\" (the feedback section's gain and delay are used)"
+        );
+    }
+    let tau_over_t1 = parse_range(&a.tau_over_t1)?;
+    let gain = a.gain.clone().unwrap_or(vec![case.actuation.feedback.gain]);
+    let damping = a.damping.clone().unwrap_or(vec![case.structure.damping]);
+    check_list("--gain", &gain, "finite numbers (N m^2 per unit span)", f64::is_finite)?;
+    check_list("--damping", &damping, "finite numbers >= 0 (s)", |v| {
+        v.is_finite() && v >= 0.0
+    })?;
+    let spec = OnsetSpec {
+        damping,
+        gain,
+        tau_over_t1,
+        dt: case.numerics.dt,
+        first_natural_frequency: case.analysis.first_natural_frequency,
+    };
+    spec.validate()?;
+    let model = LinearModel::from_case(&case, a.modes).map_err(|e| match e {
+        crate::onset::OnsetError::Modes { available, .. } => {
+            anyhow::anyhow!(
+                "--modes {}: allowed: 1..={available} (the case's bending modes)",
+                a.modes
+            )
+        }
+        other => anyhow::Error::from(other).context("the linear model of the straight body"),
+    })?;
+    prepare_output_dir(&a.out, &["onset.csv", "windows.csv", "onset.json", "plots"], a.force)
+        .context("the output directory")?;
+
+    let start = std::time::Instant::now();
+    let chart = OnsetChart::compute(&model, &spec)?;
+    let chart_seconds = start.elapsed().as_secs_f64();
+
+    // The case's own point: its eta, chi and delay (in the steps its run uses).
+    let (eta, chi) = (case.structure.damping, case.actuation.feedback.gain);
+    let case_steps = case.delay_steps().unwrap_or_else(|| {
+        delay_steps_of(
+            case.actuation.feedback.delay * case.analysis.first_natural_frequency,
+            case.analysis.first_natural_frequency,
+            case.numerics.dt,
+        )
+    });
+    let tau = case_steps as f64 * case.numerics.dt;
+    let case_roots = model.system(eta, chi, tau).rightmost_per_mode()?;
+    let t1 = 1.0 / case.analysis.first_natural_frequency;
+    let p = &model.projection;
+    let json = serde_json::json!({
+        "case": a.case.as_ref().map_or("(default)".to_string(), |c| c.display().to_string()),
+        "spec": &spec,
+        "model": {
+            "modes": model.modes(),
+            "frequencies_hz": &model.frequencies_hz,
+            "bending_stiffness": model.bending_stiffness,
+            "projection": p,
+            "method": "fluid-loaded modes of the case's discretisation (added mass of the straight body); \
+                       Kelvin-Voigt damping and the feedback's generalised force (natural-spline curvature, \
+                       element active-moment work) projected on them; rightmost roots by Newton on the \
+                       characteristic branches; no wake, no friction drag, linear",
+        },
+        "case_point": {
+            "eta": eta, "chi": chi, "tau_steps": case_steps, "tau_s": tau, "tau_over_t1": tau / t1,
+            "modes": case_roots.iter().enumerate().map(|(n, r)| serde_json::json!({
+                "mode": n + 1,
+                "growth_rate_per_s": r.map(|r| r.growth_rate()),
+                "frequency_hz": r.map(|r| r.frequency_hz()),
+            })).collect::<Vec<_>>(),
+        },
+        "chart_seconds": chart_seconds,
+    });
+    let pictures = write_onset(&chart, json, &a.out)?;
+
+    println!(
+        "fluid-loaded modes: {} Hz; feedback projection G EI / omega^2 - 1 up to {:.1e}, off-diagonal {:.1e} \
+         (modes {} and {}): solved mode by mode",
+        model
+            .frequencies_hz
+            .iter()
+            .map(|f| format!("{f:.3}"))
+            .collect::<Vec<_>>()
+            .join(", "),
+        p.feedback_diagonal_ratio
+            .iter()
+            .map(|r| (r - 1.0).abs())
+            .fold(0.0, f64::max),
+        p.feedback_coupling,
+        p.feedback_coupling_modes.0,
+        p.feedback_coupling_modes.1
+    );
+    println!(
+        "the case's point: eta = {eta} s, chi = {chi}, tau = {case_steps} steps = {tau} s (tau/T1 = {:.4}):",
+        tau / t1
+    );
+    for (n, r) in case_roots.iter().enumerate().take(3) {
+        if let Some(r) = r {
+            println!(
+                "  mode {}: growth rate {:+.4} 1/s at {:.4} Hz (T/T1 = {:.3})",
+                n + 1,
+                r.growth_rate(),
+                r.frequency_hz(),
+                case.analysis.first_natural_frequency / r.frequency_hz()
+            );
+        }
+    }
+    println!(
+        "chart: {} damping x {} gain x {} delays x {} modes in {chart_seconds:.2} s -> {}/{{onset.csv, windows.csv, \
+         onset.json}}, {} pictures in {}/plots",
+        spec.damping.len(),
+        spec.gain.len(),
+        spec.tau_over_t1.len(),
+        model.modes(),
+        a.out.display(),
+        pictures.len(),
+        a.out.display()
+    );
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::parse_range;
+
+    #[test]
+    fn ranges_parse_and_bad_ones_name_the_option() {
+        let g = parse_range("0.02:3:0.01").unwrap();
+        assert_eq!(g.len(), 299);
+        assert!((g[298] - 3.0).abs() < 1e-12);
+        for bad in ["1:0:0.1", "0:1", "a:1:0.1", "0:1:0", "-1:1:0.1", "0:1:1e-9"] {
+            let e = parse_range(bad).unwrap_err().to_string();
+            assert!(e.contains("--tau-over-t1") && e.contains(bad), "{e}");
+        }
+    }
+}
