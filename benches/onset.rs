@@ -15,6 +15,7 @@ fn bench(c: &mut Criterion) {
         tau_over_t1: (0..299).map(|k| 0.02 + 0.01 * k as f64).collect(),
         dt: case.numerics.dt,
         first_natural_frequency: case.analysis.first_natural_frequency,
+        speed: 0.0,
     };
     let mut g = c.benchmark_group("onset");
     g.sample_size(10)
@@ -23,7 +24,7 @@ fn bench(c: &mut Criterion) {
     g.bench_function("default_case_chart", |b| {
         b.iter(|| {
             let model = LinearModel::from_case(black_box(&case), 4).unwrap();
-            black_box(OnsetChart::compute(&model, &spec).unwrap())
+            black_box(OnsetChart::compute(&model, &spec, None).unwrap())
         })
     });
     g.finish();

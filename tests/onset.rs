@@ -152,8 +152,9 @@ fn undamped_boundaries_are_the_closed_form() {
         tau_over_t1: (1..=300).map(|k| 0.01 * k as f64).collect(),
         dt: case.numerics.dt,
         first_natural_frequency: case.analysis.first_natural_frequency,
+        speed: 0.0,
     };
-    let chart = OnsetChart::compute(&model, &spec).unwrap();
+    let chart = OnsetChart::compute(&model, &spec, None).unwrap();
     let delta = model.omega2[0];
     let b = chi * model.feedback_per_gain[(0, 0)];
     // The ends of the non-empty stable bands (2 j pi / sqrt(delta - b), (2 j + 1) pi / sqrt(delta + b)).
@@ -314,4 +315,140 @@ fn roots_solve_the_characteristic_equation() {
     assert!(sys.validate().is_ok());
     let bad = scalar(1.0, 0.0, 0.0, -1.0);
     assert!(bad.roots().is_err());
+}
+
+/// A rigid plate motion y(x) = y0 + slope (x - x0) for the panel model.
+struct Rigid {
+    heave: f64,
+    slope: f64,
+    axis: f64,
+}
+
+impl swimfsi::onset::wake::Shape for Rigid {
+    fn at(&self, x: f64) -> (f64, f64) {
+        (self.heave + self.slope * (x - self.axis), self.slope)
+    }
+}
+
+#[test]
+fn exponential_integral_matches_known_values() {
+    use swimfsi::onset::wake::exponential_integral_e1 as e1;
+    // E1(1) and E1(i) = -Ci(1) + i (Si(1) - pi/2), from tables (Abramowitz & Stegun 5.1, 5.2).
+    assert!((e1(Complex::new(1.0, 0.0)) - Complex::new(0.219_383_934_395_520_3, 0.0)).norm() < 1e-13);
+    let want = Complex::new(-0.337_403_922_900_968_1, 0.946_083_070_367_183 - PI / 2.0);
+    assert!(
+        (e1(Complex::new(0.0, 1.0)) - want).norm() < 1e-13,
+        "{}",
+        e1(Complex::new(0.0, 1.0))
+    );
+    // The series (|z| < 2) and the continued fraction meet: E1(z) e^z is smooth across |z| = 2.
+    for arg in [0.0, 0.7, 1.4] {
+        let z = Complex::from_polar(2.0, arg);
+        let (a, b) = (e1(z * (1.0 - 1e-9)), e1(z * (1.0 + 1e-9)));
+        assert!((a - b).norm() < 1e-8 * a.norm(), "{arg}: {a} {b}");
+    }
+}
+
+#[test]
+fn heave_and_pitch_loads_are_theodorsens() {
+    use swimfsi::fluid::theory::{theodorsen_heave_lift, theodorsen_pitch_lift};
+    use swimfsi::onset::wake::{Shape, WakePanels};
+    let (length, rho, u) = (1.0, 1000.0, 1.0);
+    let b = 0.5 * length;
+    let panels = WakePanels::new(length, rho, 100);
+    for k in [0.5, 1.0, 2.0] {
+        let omega = k * u / b;
+        let heave = Rigid {
+            heave: 1.0,
+            slope: 0.0,
+            axis: 0.0,
+        };
+        let f = panels.panel_forces(omega, Some(u), &[&heave as &dyn Shape]);
+        let lift: Complex<f64> = f.column(0).iter().sum();
+        let theory = theodorsen_heave_lift(rho, u, b, omega, 1.0);
+        // Heave damping: the force against the velocity i omega h0, 2 pi rho U b F(k) in the theory.
+        let (damping, damping_theory) = (-lift.im / omega, -theory.im / omega);
+        println!("k = {k}: heave lift {lift:.4} vs {theory:.4}, damping {damping:.3} vs {damping_theory:.3}");
+        assert!(
+            (damping / damping_theory - 1.0).abs() < 0.01,
+            "k = {k}: damping {damping} vs {damping_theory}"
+        );
+        assert!(
+            (lift - theory).norm() < 0.01 * theory.norm(),
+            "k = {k}: {lift} vs {theory}"
+        );
+        // Pitch nose up about the quarter chord (a = -1/2): y = -alpha (x - x_axis), the head at x = 0.
+        let pitch = Rigid {
+            heave: 0.0,
+            slope: -1.0,
+            axis: 0.5 * b,
+        };
+        let f = panels.panel_forces(omega, Some(u), &[&pitch as &dyn Shape]);
+        let lift: Complex<f64> = f.column(0).iter().sum();
+        let theory = theodorsen_pitch_lift(rho, u, b, -0.5, omega, 1.0);
+        println!("k = {k}: pitch lift {lift:.4} vs {theory:.4}");
+        assert!(
+            (lift - theory).norm() < 0.02 * theory.norm(),
+            "k = {k}: {lift} vs {theory}"
+        );
+        // U -> 0: only the added mass pi rho b^2 remains (heave force pi rho b^2 omega^2 h0).
+        let f0 = panels.panel_forces(omega, None, &[&heave as &dyn Shape]);
+        let added: Complex<f64> = f0.column(0).iter().sum();
+        let want = PI * rho * b * b * omega * omega;
+        assert!((added - want).norm() < 0.02 * want, "k = {k}: {added} vs {want}");
+    }
+}
+#[test]
+fn heave_damping_converges_at_first_order_in_the_panel_length() {
+    use swimfsi::fluid::theory::theodorsen_heave_lift;
+    use swimfsi::onset::wake::{Shape, WakePanels};
+    let heave = Rigid {
+        heave: 1.0,
+        slope: 0.0,
+        axis: 0.0,
+    };
+    for k in [0.5, 2.0] {
+        let omega = k / 0.5;
+        let theory = theodorsen_heave_lift(1000.0, 1.0, 0.5, omega, 1.0).im;
+        let error = |n: usize| {
+            let f = WakePanels::new(1.0, 1000.0, n).panel_forces(omega, Some(1.0), &[&heave as &dyn Shape]);
+            (f.column(0).iter().sum::<Complex<f64>>().im / theory - 1.0).abs()
+        };
+        let (e1, e2, e3) = (error(50), error(100), error(200));
+        println!("k = {k}: heave damping errors {e1:.2e}, {e2:.2e}, {e3:.2e} at 50, 100, 200 panels");
+        for ratio in [e1 / e2, e2 / e3] {
+            assert!((ratio - 2.0).abs() < 0.2, "k = {k}: ratio {ratio}");
+        }
+    }
+}
+
+#[test]
+fn the_wake_damps_the_bending_modes_of_a_swimming_body() {
+    // Energy goes into the wake: the share's force on each mode, against its velocity i omega, is a
+    // damping (Im Q_nn < 0) at its own frequency; and the p-k root solves its own frozen equation.
+    let (case, model) = default_model();
+    let table = model.wake_table(&case, 1.3, 60);
+    for n in 0..3 {
+        let omega = model.omega2[n].sqrt();
+        let q = table.at(omega);
+        assert!(q[(n, n)].im < 0.0, "mode {}: Q_w = {}", n + 1, q[(n, n)]);
+    }
+    let sys = model.system(
+        case.structure.damping,
+        case.actuation.feedback.gain,
+        471.0 * case.numerics.dt,
+    );
+    let dry = sys.rightmost_per_mode().unwrap();
+    let wet = swimfsi::onset::wake::rightmost_with_wake(&sys, &table, &dry);
+    for (d, w) in dry.iter().zip(&wet) {
+        let (d, w) = (d.unwrap(), w.unwrap());
+        assert_eq!(d.mode, w.mode);
+        assert!(
+            w.growth_rate() < d.growth_rate(),
+            "mode {}: {} -> {}",
+            d.mode + 1,
+            d.lambda,
+            w.lambda
+        );
+    }
 }

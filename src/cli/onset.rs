@@ -30,6 +30,13 @@ pub struct Args {
     /// Bending modes in the model (their rows in onset.csv): 1 up to the discretisation's count.
     #[arg(long, default_value_t = 4)]
     pub modes: usize,
+    /// Swimming speed U (m/s) of the wake's share (growth_rate_wake_per_s): 0 is the onset at rest, where the
+    /// linearised wake adds nothing; a swimming state's V-bar asks whether it is stable.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub speed: f64,
+    /// Panels of the wake's frequency-domain panel model (>= 10).
+    #[arg(long, default_value_t = 100)]
+    pub wake_panels: usize,
     /// Overwrite the files of a previous `swimfsi onset` in --out.
     #[arg(long)]
     pub force: bool,
@@ -93,6 +100,7 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
         tau_over_t1,
         dt: case.numerics.dt,
         first_natural_frequency: case.analysis.first_natural_frequency,
+        speed: a.speed,
     };
     spec.validate()?;
     let model = LinearModel::from_case(&case, a.modes).map_err(|e| match e {
@@ -108,7 +116,8 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
         .context("the output directory")?;
 
     let start = std::time::Instant::now();
-    let chart = OnsetChart::compute(&model, &spec)?;
+    let wake = (a.speed > 0.0).then(|| model.wake_table(&case, a.speed, a.wake_panels));
+    let chart = OnsetChart::compute(&model, &spec, wake.as_ref())?;
     let chart_seconds = start.elapsed().as_secs_f64();
 
     // The case's own point: its eta, chi and delay (in the steps its run uses).
@@ -121,7 +130,11 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
         )
     });
     let tau = case_steps as f64 * case.numerics.dt;
-    let case_roots = model.system(eta, chi, tau).rightmost_per_mode()?;
+    let case_sys = model.system(eta, chi, tau);
+    let case_roots = case_sys.rightmost_per_mode()?;
+    let case_wake = wake
+        .as_ref()
+        .map(|w| crate::onset::wake::rightmost_with_wake(&case_sys, w, &case_roots));
     let t1 = 1.0 / case.analysis.first_natural_frequency;
     let p = &model.projection;
     let json = serde_json::json!({
@@ -135,15 +148,21 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
             "method": "fluid-loaded modes of the case's discretisation (added mass of the straight body); \
                        Kelvin-Voigt damping and the feedback's generalised force (natural-spline curvature, \
                        element active-moment work) projected on them; rightmost roots by Newton on the \
-                       characteristic branches; no wake, no friction drag, linear",
+                       characteristic branches; the wake's share (at speed > 0) from a frequency-domain \
+                       lumped-vortex panel model with a planar wake, by p-k iteration; no friction drag, linear",
         },
         "case_point": {
             "eta": eta, "chi": chi, "tau_steps": case_steps, "tau_s": tau, "tau_over_t1": tau / t1,
-            "modes": case_roots.iter().enumerate().map(|(n, r)| serde_json::json!({
-                "mode": n + 1,
-                "growth_rate_per_s": r.map(|r| r.growth_rate()),
-                "frequency_hz": r.map(|r| r.frequency_hz()),
-            })).collect::<Vec<_>>(),
+            "modes": case_roots.iter().enumerate().map(|(n, r)| {
+                let w = case_wake.as_ref().map_or(*r, |w| w[n]);
+                serde_json::json!({
+                    "mode": n + 1,
+                    "growth_rate_per_s": r.map(|r| r.growth_rate()),
+                    "frequency_hz": r.map(|r| r.frequency_hz()),
+                    "growth_rate_wake_per_s": w.map(|r| r.growth_rate()),
+                    "frequency_wake_hz": w.map(|r| r.frequency_hz()),
+                })
+            }).collect::<Vec<_>>(),
         },
         "chart_seconds": chart_seconds,
     });
@@ -179,6 +198,14 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
                 r.frequency_hz(),
                 case.analysis.first_natural_frequency / r.frequency_hz()
             );
+            if let Some(w) = case_wake.as_ref().and_then(|w| w[n]) {
+                println!(
+                    "          with the wake at U = {} m/s: {:+.4} 1/s at {:.4} Hz",
+                    a.speed,
+                    w.growth_rate(),
+                    w.frequency_hz()
+                );
+            }
         }
     }
     println!(

@@ -4,6 +4,7 @@
 //! Each grid delay is rounded to whole time steps exactly as a sweep's `actuation.feedback.delay_over_t1`
 //! is ([`delay_steps_of`]: steps = round(tau/T1 / (F1 dt))), and the roots are those of that rounded delay.
 
+use super::wake::{WakeTable, rightmost_with_wake};
 use super::{LinearModel, OnsetError, Root};
 use rayon::prelude::*;
 
@@ -20,6 +21,8 @@ pub struct OnsetSpec {
     pub dt: f64,
     /// F1 = 1/T1 (Hz), the case's `analysis.first_natural_frequency`.
     pub first_natural_frequency: f64,
+    /// The swimming speed U of the wake's share (m/s, >= 0; 0: at rest, where the share is zero).
+    pub speed: f64,
 }
 
 /// One (eta, chi, tau) point and one mode.
@@ -41,6 +44,11 @@ pub struct OnsetRow {
     pub growth_rate_per_s: f64,
     /// Im lambda / (2 pi) of that root (Hz).
     pub frequency_hz: f64,
+    /// Re lambda of the same root with the wake's share at the spec's speed (s^-1; at U = 0 the same as
+    /// without); NaN where the p-k iteration did not settle.
+    pub growth_rate_wake_per_s: f64,
+    /// Its frequency (Hz).
+    pub frequency_wake_hz: f64,
 }
 
 /// What a window is.
@@ -51,6 +59,22 @@ pub enum WindowKind {
     Unstable,
     /// The mode grows, and faster than every other mode.
     Leading,
+    /// [`WindowKind::Unstable`] with the wake's share.
+    UnstableWithWake,
+    /// [`WindowKind::Leading`] with the wake's share.
+    LeadingWithWake,
+}
+
+impl WindowKind {
+    /// The name in windows.csv.
+    pub fn name(self) -> &'static str {
+        match self {
+            WindowKind::Unstable => "unstable",
+            WindowKind::Leading => "leading",
+            WindowKind::UnstableWithWake => "unstable_wake",
+            WindowKind::LeadingWithWake => "leading_wake",
+        }
+    }
 }
 
 /// A tau/T1 interval of one (eta, chi).
@@ -117,6 +141,9 @@ impl OnsetSpec {
         if !(self.dt.is_finite() && self.dt > 0.0) {
             return bad("dt (s)", self.dt, "finite and > 0");
         }
+        if !(self.speed.is_finite() && self.speed >= 0.0) {
+            return bad("speed (m/s)", self.speed, "finite and >= 0");
+        }
         if !(self.first_natural_frequency.is_finite() && self.first_natural_frequency > 0.0) {
             return bad(
                 "first_natural_frequency (Hz)",
@@ -129,33 +156,49 @@ impl OnsetSpec {
 }
 
 impl OnsetChart {
-    /// Computes the chart of `model` (one thread per core through rayon).
-    pub fn compute(model: &LinearModel, spec: &OnsetSpec) -> Result<OnsetChart, OnsetError> {
+    /// Computes the chart of `model` (one thread per core through rayon). `wake` is the wake's share at
+    /// `spec.speed` ([`LinearModel::wake_table`]); without it (it must be None only at speed 0, where the
+    /// share is zero) the wake columns repeat the others.
+    pub fn compute(model: &LinearModel, spec: &OnsetSpec, wake: Option<&WakeTable>) -> Result<OnsetChart, OnsetError> {
         spec.validate()?;
+        if wake.is_none() && spec.speed != 0.0 {
+            return Err(OnsetError::Parameter {
+                what: "speed (m/s)",
+                value: spec.speed,
+                rule: "a speed above 0 needs the wake's table",
+            });
+        }
         let m = model.modes();
         let mut rows = Vec::new();
         let mut windows = Vec::new();
         for &eta in &spec.damping {
             for &chi in &spec.gain {
-                let points: Vec<Vec<Option<Root>>> = spec
+                type Roots = Vec<Option<Root>>;
+                let points: Vec<(Roots, Roots)> = spec
                     .tau_over_t1
                     .par_iter()
                     .map(|&t| {
                         let steps = delay_steps_of(t, spec.first_natural_frequency, spec.dt);
-                        model.system(eta, chi, steps as f64 * spec.dt).rightmost_per_mode()
+                        let sys = model.system(eta, chi, steps as f64 * spec.dt);
+                        let dry = sys.rightmost_per_mode()?;
+                        let wet = wake.map_or_else(|| dry.clone(), |w| rightmost_with_wake(&sys, w, &dry));
+                        Ok((dry, wet))
                     })
-                    .collect::<Result<_, _>>()?;
-                let growth: Vec<Vec<f64>> = (0..m)
-                    .map(|n| {
-                        points
-                            .iter()
-                            .map(|p| p[n].map_or(f64::NAN, |r| r.growth_rate()))
-                            .collect()
-                    })
-                    .collect();
+                    .collect::<Result<_, OnsetError>>()?;
+                let growth = |wet: bool| -> Vec<Vec<f64>> {
+                    (0..m)
+                        .map(|n| {
+                            points
+                                .iter()
+                                .map(|p| if wet { &p.1 } else { &p.0 }[n].map_or(f64::NAN, |r| r.growth_rate()))
+                                .collect()
+                        })
+                        .collect()
+                };
+                let (dry, wet) = (growth(false), growth(true));
                 for (k, &t) in spec.tau_over_t1.iter().enumerate() {
                     let steps = delay_steps_of(t, spec.first_natural_frequency, spec.dt);
-                    for (n, r) in points[k].iter().enumerate() {
+                    for (n, (r, w)) in points[k].0.iter().zip(&points[k].1).enumerate() {
                         rows.push(OnsetRow {
                             eta,
                             chi,
@@ -165,37 +208,44 @@ impl OnsetChart {
                             mode: n + 1,
                             growth_rate_per_s: r.map_or(f64::NAN, |r| r.growth_rate()),
                             frequency_hz: r.map_or(f64::NAN, |r| r.frequency_hz()),
+                            growth_rate_wake_per_s: w.map_or(f64::NAN, |r| r.growth_rate()),
+                            frequency_wake_hz: w.map_or(f64::NAN, |r| r.frequency_hz()),
                         });
                     }
                 }
-                let mut add = |kind, n: usize, indicator: &[f64]| {
-                    let found = intervals(&spec.tau_over_t1, indicator, &growth[n]);
-                    windows.extend(found.into_iter().map(|(from, to, peak, at)| Window {
-                        eta,
-                        chi,
-                        kind,
-                        mode: n + 1,
-                        from_tau_over_t1: from,
-                        to_tau_over_t1: to,
-                        peak_growth_rate_per_s: peak,
-                        peak_at_tau_over_t1: at,
-                    }));
-                };
-                for (n, g) in growth.iter().enumerate() {
-                    add(WindowKind::Unstable, n, g);
-                }
-                for (n, g) in growth.iter().enumerate() {
-                    // Positive where mode n grows and outgrows every other mode.
-                    let lead: Vec<f64> = (0..spec.tau_over_t1.len())
-                        .map(|k| {
-                            let others = (0..m)
-                                .filter(|&o| o != n)
-                                .map(|o| growth[o][k])
-                                .fold(f64::NEG_INFINITY, f64::max);
-                            g[k].min(g[k] - others)
-                        })
-                        .collect();
-                    add(WindowKind::Leading, n, &lead);
+                for (growth, unstable, leading) in [
+                    (&dry, WindowKind::Unstable, WindowKind::Leading),
+                    (&wet, WindowKind::UnstableWithWake, WindowKind::LeadingWithWake),
+                ] {
+                    let mut add = |kind, n: usize, indicator: &[f64]| {
+                        let found = intervals(&spec.tau_over_t1, indicator, &growth[n]);
+                        windows.extend(found.into_iter().map(|(from, to, peak, at)| Window {
+                            eta,
+                            chi,
+                            kind,
+                            mode: n + 1,
+                            from_tau_over_t1: from,
+                            to_tau_over_t1: to,
+                            peak_growth_rate_per_s: peak,
+                            peak_at_tau_over_t1: at,
+                        }));
+                    };
+                    for (n, g) in growth.iter().enumerate() {
+                        add(unstable, n, g);
+                    }
+                    for (n, g) in growth.iter().enumerate() {
+                        // Positive where mode n grows and outgrows every other mode.
+                        let lead: Vec<f64> = (0..spec.tau_over_t1.len())
+                            .map(|k| {
+                                let others = (0..m)
+                                    .filter(|&o| o != n)
+                                    .map(|o| growth[o][k])
+                                    .fold(f64::NEG_INFINITY, f64::max);
+                                g[k].min(g[k] - others)
+                            })
+                            .collect();
+                        add(leading, n, &lead);
+                    }
                 }
             }
         }
@@ -217,12 +267,16 @@ impl OnsetChart {
         (!pts.is_empty()).then_some(pts)
     }
 
-    /// onset.csv: header `eta,chi,tau_over_t1,tau_steps,tau_s,mode,growth_rate_per_s,frequency_hz`.
+    /// onset.csv: header
+    /// `eta,chi,tau_over_t1,tau_steps,tau_s,mode,growth_rate_per_s,frequency_hz,growth_rate_wake_per_s,frequency_wake_hz`.
     pub fn csv(&self) -> String {
-        let mut s = String::from("eta,chi,tau_over_t1,tau_steps,tau_s,mode,growth_rate_per_s,frequency_hz\n");
+        let mut s = String::from(
+            "eta,chi,tau_over_t1,tau_steps,tau_s,mode,growth_rate_per_s,frequency_hz,growth_rate_wake_per_s,\
+             frequency_wake_hz\n",
+        );
         for r in &self.rows {
             s.push_str(&format!(
-                "{},{},{},{},{},{},{},{}\n",
+                "{},{},{},{},{},{},{},{},{},{}\n",
                 r.eta,
                 r.chi,
                 r.tau_over_t1,
@@ -230,23 +284,22 @@ impl OnsetChart {
                 r.tau_s,
                 r.mode,
                 num(r.growth_rate_per_s),
-                num(r.frequency_hz)
+                num(r.frequency_hz),
+                num(r.growth_rate_wake_per_s),
+                num(r.frequency_wake_hz)
             ));
         }
         s
     }
 
-    /// windows.csv: header
+    /// windows.csv (kind: unstable, leading, unstable_wake, leading_wake): header
     /// `eta,chi,kind,mode,from_tau_over_t1,to_tau_over_t1,peak_growth_rate_per_s,peak_at_tau_over_t1`.
     pub fn windows_csv(&self) -> String {
         let mut s = String::from(
             "eta,chi,kind,mode,from_tau_over_t1,to_tau_over_t1,peak_growth_rate_per_s,peak_at_tau_over_t1\n",
         );
         for w in &self.windows {
-            let kind = match w.kind {
-                WindowKind::Unstable => "unstable",
-                WindowKind::Leading => "leading",
-            };
+            let kind = w.kind.name();
             s.push_str(&format!(
                 "{},{},{kind},{},{:.4},{:.4},{:.6},{}\n",
                 w.eta,

@@ -22,6 +22,7 @@
 pub mod chart;
 pub mod model;
 pub mod roots;
+pub mod wake;
 
 pub use chart::{OnsetChart, OnsetRow, OnsetSpec, Window, WindowKind, delay_steps_of};
 pub use model::{LinearModel, ModalProjection};

@@ -27,6 +27,10 @@ use crate::actuation::SplineCurvature;
 use crate::beam::{Beam, BeamParams, BeamState, ModeKind, modal_analysis, stiffness_matrix};
 use nalgebra::{DMatrix, DVector};
 
+/// Frequencies of the wake's table ([`LinearModel::wake_table`]): a step of about 0.3 rad/s for the default
+/// case's four modes.
+pub const WAKE_TABLE_POINTS: usize = 400;
+
 /// The body's linear model in its first fluid-loaded bending modes.
 #[derive(Debug, Clone)]
 pub struct LinearModel {
@@ -166,6 +170,23 @@ impl LinearModel {
             bending_stiffness: ei,
             projection,
         })
+    }
+
+    /// The wake's share Q_w(omega) of these modes ([`super::wake`]) at swimming speed `speed` (m/s, > 0),
+    /// tabulated up to 1.5 times the highest retained mode's angular frequency, on `panels` panels.
+    pub fn wake_table(&self, case: &Case, speed: f64, panels: usize) -> super::wake::WakeTable {
+        use super::wake::{HermiteShape, Shape, WakePanels, WakeTable};
+        let length = case.structure.length;
+        let shapes: Vec<HermiteShape> = self.shapes.iter().map(|dofs| HermiteShape { dofs, length }).collect();
+        let refs: Vec<&dyn Shape> = shapes.iter().map(|s| s as &dyn Shape).collect();
+        let omega_max = 1.5 * self.omega2.max().sqrt();
+        WakeTable::new(
+            &WakePanels::new(length, case.fluid.density, panels),
+            speed,
+            &refs,
+            omega_max,
+            WAKE_TABLE_POINTS,
+        )
     }
 
     /// Number of retained modes.

@@ -67,7 +67,7 @@ const NEWTON_TOL: f64 = 1e-14;
 const NEWTON_MAX: usize = 60;
 
 /// Newton on f with derivative df from `z`; the root if it converged (|step| <= tol (1 + |z|)).
-fn newton(mut z: C, f: impl Fn(C) -> (C, C)) -> Option<C> {
+pub(crate) fn newton(mut z: C, f: impl Fn(C) -> (C, C)) -> Option<C> {
     for _ in 0..NEWTON_MAX {
         let (v, d) = f(z);
         if !(v.re.is_finite() && v.im.is_finite()) || d.norm() == 0.0 {
