@@ -742,18 +742,24 @@ impl Recorder {
         if !step.is_multiple_of(every) {
             return Ok(());
         }
-        self.csv.row(&[
-            o.t,
-            o.centroid[0],
-            o.centroid[1],
-            o.v_par,
-            o.v_perp,
-            o.tail_lateral,
-            o.head_curvature,
-            o.tail_curvature,
-            o.coupling_iterations as f64,
-        ])
+        self.csv.row(&timeseries_row(o))
     }
+}
+
+/// The row of `timeseries.csv` for an observation, in the order of [`TIMESERIES_COLUMNS`] (SI units as the
+/// column names say; the coupling iterations as a number).
+pub fn timeseries_row(o: &Observation) -> [f64; TIMESERIES_COLUMNS.len()] {
+    [
+        o.t,
+        o.centroid[0],
+        o.centroid[1],
+        o.v_par,
+        o.v_perp,
+        o.tail_lateral,
+        o.head_curvature,
+        o.tail_curvature,
+        o.coupling_iterations as f64,
+    ]
 }
 
 /// The per-step samples of the last steps that the analysis window and the stopping rule need, in rings
@@ -870,10 +876,71 @@ impl History {
 pub trait RunProgress: Send + Sync {
     /// The run in `dir` continues from step `step` of `total`, restored from `checkpoint`.
     fn resumed(&self, _dir: &Path, _step: usize, _total: usize, _checkpoint: &Path) {}
-    /// Step `step` of `total` finished with `observation`.
+    /// Step `step` of `total` finished with `observation`. The run reads its [`RunControl::stop`] flag right
+    /// after this call, so a watcher that raises it here (the Python module's callback asking to stop) ends
+    /// the run after this very step, with a checkpoint, unless it is the last step.
     fn step(&self, _step: usize, _total: usize, _observation: &Observation) {}
     /// The run stopped stepping: finished, failed or interrupted.
     fn finish(&self) {}
 }
 
 impl RunProgress for () {}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::sync::Mutex;
+
+    /// Raises the stop flag from inside `step` at `at`, as the Python module's callback does.
+    struct StopAt {
+        at: usize,
+        flag: Arc<AtomicBool>,
+        seen: Mutex<Vec<usize>>,
+    }
+
+    impl RunProgress for StopAt {
+        fn step(&self, step: usize, _total: usize, _observation: &Observation) {
+            self.seen.lock().unwrap().push(step);
+            if step == self.at {
+                self.flag.store(true, Ordering::SeqCst);
+            }
+        }
+    }
+
+    #[test]
+    fn a_watcher_that_raises_the_stop_flag_ends_the_run_after_that_step() {
+        let mut case = Case::default();
+        case.numerics.duration = 40.0 * case.numerics.dt;
+        case.analysis.window_steps = 16;
+        let every = case.output.timeseries_every;
+        let at = 3 * every;
+        let out = std::env::temp_dir().join(format!("swimfsi-run-stop-hook-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&out);
+        let flag = Arc::new(AtomicBool::new(false));
+        let watcher = Arc::new(StopAt {
+            at,
+            flag: Arc::clone(&flag),
+            seen: Mutex::new(Vec::new()),
+        });
+        let options = RunOptions {
+            out: out.clone(),
+            force: false,
+            progress: Some(watcher.clone()),
+        };
+        let control = RunControl { stop: Some(flag) };
+        match run_case_with(&case, &options, &control) {
+            Err(RunError::Interrupted { step, checkpoint, .. }) => {
+                assert_eq!(step, at);
+                assert!(checkpoint.exists(), "{}", checkpoint.display());
+            }
+            other => panic!("expected an interruption at step {at}, got {other:?}"),
+        }
+        assert_eq!(*watcher.seen.lock().unwrap(), (1..=at).collect::<Vec<_>>());
+        let csv = std::fs::read_to_string(out.join("timeseries.csv")).unwrap();
+        // The header and the rows of steps 0, every, 2 every, 3 every.
+        assert_eq!(csv.lines().count(), 1 + at / every + 1);
+        let last_t: f64 = csv.lines().last().unwrap().split(',').next().unwrap().parse().unwrap();
+        assert_eq!(last_t, at as f64 * case.numerics.dt);
+        std::fs::remove_dir_all(&out).unwrap();
+    }
+}
