@@ -1,0 +1,45 @@
+//! The Python module `swimfsi`: the simulator's cases, runs, modes, reduced-model stability charts and
+//! sweeps, with NumPy results, on the Rust library itself (built without its `cli` feature).
+//!
+//! Each function is a thin layer over one library entry point, so Python and the command line compute the
+//! same numbers: [`case`] over [`swimfsi::Case`] (dotted keys through the case's TOML table, validated by
+//! [`swimfsi::Case::from_toml_str`] with the command line's messages), [`run`] over
+//! [`swimfsi::run::run_case_with`] and [`swimfsi::run::resume_run`], [`study`] over the modal analysis,
+//! [`swimfsi::delay::Chart`] and [`swimfsi::sweep::run_sweep`]. The GIL is released while Rust computes.
+//! Units are SI throughout, as in the library; the conventions (head at s = 0, signs, the body frame of
+//! V_par and V_perp) are the crate's (`src/lib.rs` of the repository).
+
+use pyo3::prelude::*;
+
+mod case;
+mod run;
+mod study;
+
+pyo3::create_exception!(
+    swimfsi,
+    SimulationError,
+    pyo3::exceptions::PyRuntimeError,
+    "The simulation failed (a diverging step, a stretched beam, a wake crossing the body, ...): the run \
+     directory keeps the partial time series and failure.json."
+);
+
+/// Flexible self-propelled 2D swimmers after Gross, Roux & Argentina (2019), on the swimfsi Rust core.
+///
+/// Case: a simulation case (the paper's Fig. 2 swimmer by default), set by dotted keys.
+/// run, resume: a whole run, its time series as NumPy arrays and its summary as a dict.
+/// modes: natural frequencies of the body (Hz). stability: the reduced model's chart (Fig. 8).
+/// sweep: a resumable parameter study as a dict of NumPy arrays. Units are SI.
+#[pymodule]
+#[pyo3(name = "swimfsi")]
+fn swimfsi_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<case::PyCase>()?;
+    m.add_class::<run::RunResult>()?;
+    m.add_function(wrap_pyfunction!(run::run, m)?)?;
+    m.add_function(wrap_pyfunction!(run::resume, m)?)?;
+    m.add_function(wrap_pyfunction!(study::modes, m)?)?;
+    m.add_function(wrap_pyfunction!(study::stability, m)?)?;
+    m.add_function(wrap_pyfunction!(study::sweep, m)?)?;
+    m.add("SimulationError", m.py().get_type::<SimulationError>())?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}

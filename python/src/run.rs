@@ -1,0 +1,502 @@
+//! `swimfsi.run` and `swimfsi.resume`: a whole run through [`run_case_with`] / [`resume_run`] with the GIL
+//! released, and its files read back as NumPy arrays.
+//!
+//! The run writes its directory exactly as `swimfsi run` does (a temporary one, removed afterwards, when
+//! no `out` is given). A watcher ([`Watcher`], the library's [`RunProgress`] hook) takes the GIL back only
+//! every `callback_every` steps for the callback and every [`POLL_INTERVAL`] of wall time for Python's
+//! signal check and the progress line; a callback that returns False, raises, or a KeyboardInterrupt,
+//! raises the run's stop flag, which the library reads right after the hook: the run ends after that step
+//! with a checkpoint. The arrays are parsed from the `timeseries.csv` the library wrote (shortest
+//! round-trip numbers, so the arrays hold the very f64 the run computed).
+
+use crate::SimulationError;
+use crate::case::PyCase;
+use numpy::ndarray::Array;
+use numpy::{IntoPyArray, PyArray1, PyUntypedArrayMethods};
+use pyo3::exceptions::{PyFileExistsError, PyKeyboardInterrupt, PyOSError, PyTypeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+use swimfsi::Case;
+use swimfsi::io::OutputError;
+use swimfsi::io::snapshot::{BODY_COLUMNS, SnapshotReader, WAKE_COLUMNS};
+use swimfsi::run::{
+    RunControl, RunError, RunOptions, RunProgress, RunSummary, TIMESERIES_COLUMNS, resume_run, run_case_with,
+    timeseries_row,
+};
+use swimfsi::sim::Observation;
+
+/// Wall time between two of Python's signal checks (and progress lines) during a run: Ctrl-C is acted on
+/// within about this long, and the GIL is taken back at most this often besides the callback.
+const POLL_INTERVAL: Duration = Duration::from_millis(100);
+
+/// Wall time between two progress lines.
+const PRINT_INTERVAL: Duration = Duration::from_millis(500);
+
+/// The result of a run: the time series as NumPy arrays (one value per `output.timeseries_every` steps,
+/// from t = 0), the summary as a dict, and the snapshots when the case writes them.
+///
+/// Arrays (SI units): t (s), x_cm, y_cm (m, centroid of the nodes), v_par (m/s, swimming velocity along
+/// the mean body orientation, positive head first), v_perp (m/s, lateral), tail_lateral (m, the tail's
+/// lateral displacement in the body frame), head_curvature, tail_curvature (1/m, at nodes 1 and N-1),
+/// coupling_iterations (int, fluid-structure iterations of the step). timeseries holds the same arrays
+/// under the column names of timeseries.csv (t_s, x_cm_m, ...).
+#[pyclass(name = "Result", module = "swimfsi", frozen, get_all)]
+pub struct RunResult {
+    /// Time (s).
+    t: Py<PyArray1<f64>>,
+    /// Centroid x of the nodes (m).
+    x_cm: Py<PyArray1<f64>>,
+    /// Centroid y of the nodes (m).
+    y_cm: Py<PyArray1<f64>>,
+    /// Swimming velocity along the mean orientation, positive head first (m/s).
+    v_par: Py<PyArray1<f64>>,
+    /// Lateral swimming velocity (m/s).
+    v_perp: Py<PyArray1<f64>>,
+    /// Lateral tail displacement in the body frame (m).
+    tail_lateral: Py<PyArray1<f64>>,
+    /// Spline curvature next to the head (1/m).
+    head_curvature: Py<PyArray1<f64>>,
+    /// Spline curvature next to the tail (1/m).
+    tail_curvature: Py<PyArray1<f64>>,
+    /// Fluid-structure iterations of each recorded step.
+    coupling_iterations: Py<PyArray1<i64>>,
+    /// The arrays by their timeseries.csv column names.
+    timeseries: Py<PyDict>,
+    /// summary.json as a dict; None for a run stopped before its end.
+    summary: Option<Py<PyAny>>,
+    /// Snapshots (dict: step, t, body (K, N+1, 7), body_columns, wake (list of (M, 3) or None),
+    /// wake_columns), or None when the case writes none.
+    snapshots: Option<Py<PyDict>>,
+    /// Steps run.
+    steps: usize,
+    /// The step after which a callback stopped the run (None when it ran to its end).
+    stopped_at_step: Option<usize>,
+    /// The run directory, or None when it was a temporary one (removed).
+    out: Option<PathBuf>,
+    /// The effective case.
+    case: Py<PyCase>,
+}
+
+#[pymethods]
+impl RunResult {
+    fn __repr__(&self, py: Python<'_>) -> String {
+        let v_bar = self
+            .summary
+            .as_ref()
+            .and_then(|s| s.bind(py).get_item("mean_velocity").ok())
+            .and_then(|v| v.extract::<f64>().ok());
+        let end = match (self.stopped_at_step, v_bar) {
+            (Some(step), _) => format!("stopped after step {step}"),
+            (None, Some(v)) => format!("V-bar = {v} m/s"),
+            (None, None) => "no summary".to_string(),
+        };
+        format!(
+            "swimfsi.Result({} steps, {} samples, {end})",
+            self.steps,
+            self.t.bind(py).len()
+        )
+    }
+}
+
+/// Watches a run for Python: the callback, Ctrl-C and the progress line, each taking the GIL back briefly.
+struct Watcher {
+    callback: Option<Py<PyAny>>,
+    every: usize,
+    print: bool,
+    stop: Arc<AtomicBool>,
+    state: Mutex<WatchState>,
+}
+
+struct WatchState {
+    started: Instant,
+    last_poll: Instant,
+    last_print: Option<Instant>,
+    /// The step the run started from (of a resumed run, its checkpoint's).
+    first_step: usize,
+    /// What stopped the run from Python: the callback's exception or KeyboardInterrupt.
+    error: Option<PyErr>,
+    /// The step after which the callback asked to stop.
+    stopped_at_step: Option<usize>,
+}
+
+impl Watcher {
+    fn new(callback: Option<Py<PyAny>>, every: usize, print: bool) -> Self {
+        let now = Instant::now();
+        Watcher {
+            callback,
+            every,
+            print,
+            stop: Arc::new(AtomicBool::new(false)),
+            state: Mutex::new(WatchState {
+                started: now,
+                last_poll: now,
+                last_print: None,
+                first_step: 0,
+                error: None,
+                stopped_at_step: None,
+            }),
+        }
+    }
+
+    fn state(&self) -> std::sync::MutexGuard<'_, WatchState> {
+        self.state.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+    }
+
+    fn stop_with(&self, st: &mut WatchState, error: PyErr) {
+        st.error.get_or_insert(error);
+        self.stop.store(true, Ordering::SeqCst);
+    }
+
+    fn print(py: Python<'_>, text: &str) {
+        // Progress is a courtesy: a closed or missing sys.stderr must not end the run.
+        if let Ok(stderr) = py.import("sys").and_then(|sys| sys.getattr("stderr")) {
+            let _ = stderr.call_method1("write", (text,));
+            let _ = stderr.call_method0("flush");
+        }
+    }
+}
+
+impl RunProgress for Watcher {
+    fn resumed(&self, _dir: &Path, step: usize, _total: usize, _checkpoint: &Path) {
+        self.state().first_step = step;
+    }
+
+    fn step(&self, step: usize, total: usize, observation: &Observation) {
+        let callback_due = self.callback.is_some() && step.is_multiple_of(self.every);
+        let mut st = self.state();
+        if !callback_due && st.last_poll.elapsed() < POLL_INTERVAL {
+            return;
+        }
+        st.last_poll = Instant::now();
+        Python::attach(|py| {
+            if let Err(e) = py.check_signals() {
+                self.stop_with(&mut st, e);
+                return;
+            }
+            if let (true, Some(callback)) = (callback_due, &self.callback) {
+                let answer = observation_dict(py, observation).and_then(|obs| callback.call1(py, (step, obs)));
+                match answer {
+                    Err(e) => return self.stop_with(&mut st, e),
+                    Ok(a) if a.bind(py).is(PyBool::new(py, false).as_any()) => {
+                        st.stopped_at_step = Some(step);
+                        self.stop.store(true, Ordering::SeqCst);
+                    }
+                    Ok(_) => {}
+                }
+            }
+            if self.print && st.last_print.is_none_or(|t| t.elapsed() >= PRINT_INTERVAL) {
+                st.last_print = Some(Instant::now());
+                let done = (step - st.first_step) as f64;
+                let elapsed = st.started.elapsed().as_secs_f64();
+                let eta = elapsed / done.max(1.0) * (total - step) as f64;
+                let line = format!(
+                    "\rswimfsi: step {step}/{total}, t = {:.3} s, V_par = {:.4} m/s, {elapsed:.0} s elapsed, ETA {eta:.0} s   ",
+                    observation.t, observation.v_par
+                );
+                Watcher::print(py, &line);
+            }
+        });
+    }
+
+    fn finish(&self) {
+        if self.state().last_print.is_some() {
+            Python::attach(|py| Watcher::print(py, "\n"));
+        }
+    }
+}
+
+use pyo3::types::PyBool;
+
+/// An observation as a dict keyed by the timeseries.csv column names.
+fn observation_dict<'py>(py: Python<'py>, o: &Observation) -> PyResult<Bound<'py, PyDict>> {
+    let dict = PyDict::new(py);
+    for (name, value) in TIMESERIES_COLUMNS.iter().zip(timeseries_row(o)) {
+        dict.set_item(*name, value)?;
+    }
+    dict.set_item("coupling_iterations", o.coupling_iterations)?;
+    Ok(dict)
+}
+
+/// Runs `case` to its end (its `numerics.stop` rule or `numerics.duration`) and returns its time series and
+/// summary. See the module's stub (swimfsi.pyi) for the arguments.
+#[pyfunction]
+#[pyo3(signature = (case = None, out = None, progress = true, callback = None, callback_every = 100, force = false))]
+pub fn run(
+    py: Python<'_>,
+    case: Option<PyCase>,
+    out: Option<PathBuf>,
+    progress: bool,
+    callback: Option<Py<PyAny>>,
+    callback_every: usize,
+    force: bool,
+) -> PyResult<RunResult> {
+    let case = case.map_or_else(Case::default, |c| c.inner);
+    let watcher = Arc::new(watcher(py, callback, callback_every, progress)?);
+    let (dir, temporary) = match out {
+        Some(d) => (d, false),
+        None => (temporary_dir()?, true),
+    };
+    let options = options(&dir, force, &watcher);
+    let control = RunControl {
+        stop: Some(Arc::clone(&watcher.stop)),
+    };
+    let outcome = py.detach(|| run_case_with(&case, &options, &control));
+    conclude(py, outcome, &watcher, &dir, temporary, case)
+}
+
+/// Continues the interrupted run in `out` from its newest good checkpoint (like `swimfsi run --resume`),
+/// and returns the whole run's time series and summary.
+#[pyfunction]
+#[pyo3(signature = (out, progress = true, callback = None, callback_every = 100))]
+pub fn resume(
+    py: Python<'_>,
+    out: PathBuf,
+    progress: bool,
+    callback: Option<Py<PyAny>>,
+    callback_every: usize,
+) -> PyResult<RunResult> {
+    let watcher = Arc::new(watcher(py, callback, callback_every, progress)?);
+    let options = options(&out, false, &watcher);
+    let control = RunControl {
+        stop: Some(Arc::clone(&watcher.stop)),
+    };
+    let outcome = py.detach(|| resume_run(&options, &control));
+    let case = Case::from_file(&out.join("case.toml")).map_err(crate::case::config_error);
+    match (outcome, case) {
+        (Err(e @ RunError::Resume { .. }), _) => Err(PyValueError::new_err(e.to_string())),
+        (outcome, Ok(case)) => conclude(py, outcome, &watcher, &out, false, case),
+        (_, Err(e)) => Err(e),
+    }
+}
+
+fn watcher(py: Python<'_>, callback: Option<Py<PyAny>>, every: usize, progress: bool) -> PyResult<Watcher> {
+    if every == 0 {
+        return Err(PyValueError::new_err("callback_every = 0: must be >= 1 (steps)"));
+    }
+    if let Some(c) = &callback
+        && !c.bind(py).is_callable()
+    {
+        return Err(PyTypeError::new_err(format!(
+            "callback = {}: must be callable as callback(step, observation)",
+            c.bind(py).repr()?
+        )));
+    }
+    Ok(Watcher::new(callback, every, progress))
+}
+
+fn options(dir: &Path, force: bool, watcher: &Arc<Watcher>) -> RunOptions {
+    RunOptions {
+        out: dir.to_path_buf(),
+        force,
+        progress: Some(Arc::clone(watcher) as Arc<dyn RunProgress>),
+    }
+}
+
+/// A new empty directory under the system's temporary directory, for a run without `out`.
+pub(crate) fn temporary_dir() -> PyResult<PathBuf> {
+    static COUNT: AtomicUsize = AtomicUsize::new(0);
+    loop {
+        let n = COUNT.fetch_add(1, Ordering::Relaxed);
+        let dir = std::env::temp_dir().join(format!("swimfsi-python-{}-{n}", std::process::id()));
+        match std::fs::create_dir(&dir) {
+            Ok(()) => return Ok(dir),
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
+            Err(e) => return Err(PyOSError::new_err(format!("cannot create {}: {e}", dir.display()))),
+        }
+    }
+}
+
+/// The run's outcome as Python sees it: a result, or the exception that ended it. A KeyboardInterrupt
+/// keeps the directory (temporary or not) with its checkpoint; a stop asked by the callback returns the
+/// partial result.
+fn conclude(
+    py: Python<'_>,
+    outcome: Result<RunSummary, RunError>,
+    watcher: &Watcher,
+    dir: &Path,
+    temporary: bool,
+    case: Case,
+) -> PyResult<RunResult> {
+    let (error, stopped_at_step) = {
+        let mut st = watcher.state();
+        (st.error.take(), st.stopped_at_step)
+    };
+    let remove_temporary = || {
+        if temporary {
+            let _ = std::fs::remove_dir_all(dir);
+        }
+    };
+    if let Some(error) = error {
+        if error.is_instance_of::<PyKeyboardInterrupt>(py) {
+            let how = match &outcome {
+                Err(e @ RunError::Interrupted { .. }) => format!("{e}, or in Python swimfsi.resume({dir:?})"),
+                Ok(_) => format!("the run had finished: its results are in {}", dir.display()),
+                Err(e) => e.to_string(),
+            };
+            return Err(PyKeyboardInterrupt::new_err(how));
+        }
+        remove_temporary();
+        return Err(error);
+    }
+    let summary = match outcome {
+        Ok(summary) => Some(summary),
+        Err(RunError::Interrupted { .. }) if stopped_at_step.is_some() => None,
+        Err(e) => {
+            return Err(match e {
+                RunError::Simulation { .. } => SimulationError::new_err(e.to_string()),
+                RunError::Output(OutputError::Occupied(d, found)) => PyFileExistsError::new_err(format!(
+                    "{} already holds results (found {found}); choose another out or pass force=True",
+                    d.display()
+                )),
+                RunError::Setup(_) | RunError::Resume { .. } => PyValueError::new_err(e.to_string()),
+                other => PyOSError::new_err(other.to_string()),
+            });
+        }
+    };
+    let result = read_result(
+        py,
+        dir,
+        summary.as_ref(),
+        stopped_at_step,
+        (!temporary).then_some(dir),
+        case,
+    );
+    remove_temporary();
+    result
+}
+
+/// The time series, summary and snapshots of the run in `dir`.
+fn read_result(
+    py: Python<'_>,
+    dir: &Path,
+    summary: Option<&RunSummary>,
+    stopped_at_step: Option<usize>,
+    out: Option<&Path>,
+    case: Case,
+) -> PyResult<RunResult> {
+    let mut columns = read_timeseries(&dir.join("timeseries.csv"))?;
+    // The last column counts iterations: whole numbers, written as such.
+    let iterations: Vec<i64> = columns
+        .pop()
+        .expect("nine columns")
+        .into_iter()
+        .map(|x| x as i64)
+        .collect();
+    let iterations = iterations.into_pyarray(py).unbind();
+    let timeseries = PyDict::new(py);
+    let mut arrays = Vec::new();
+    for (name, column) in TIMESERIES_COLUMNS.iter().zip(columns) {
+        let array = column.into_pyarray(py).unbind();
+        timeseries.set_item(*name, array.bind(py))?;
+        arrays.push(array);
+    }
+    timeseries.set_item(TIMESERIES_COLUMNS[8], iterations.bind(py))?;
+    let summary_dict = summary.map(|s| json_to_python(py, s)).transpose()?;
+    let steps = match (summary, stopped_at_step) {
+        (Some(s), _) => s.steps,
+        (None, Some(step)) => step,
+        (None, None) => 0,
+    };
+    let mut a = arrays.into_iter();
+    let mut next = || a.next().expect("eight columns of numbers");
+    Ok(RunResult {
+        t: next(),
+        x_cm: next(),
+        y_cm: next(),
+        v_par: next(),
+        v_perp: next(),
+        tail_lateral: next(),
+        head_curvature: next(),
+        tail_curvature: next(),
+        coupling_iterations: iterations,
+        timeseries: timeseries.unbind(),
+        summary: summary_dict,
+        snapshots: read_snapshots(py, dir)?,
+        steps,
+        stopped_at_step: summary.is_none().then_some(stopped_at_step).flatten(),
+        out: out.map(Path::to_path_buf),
+        case: Py::new(py, PyCase::wrap(case))?,
+    })
+}
+
+/// The columns of a run's `timeseries.csv` ([`TIMESERIES_COLUMNS`]), each number parsed exactly.
+fn read_timeseries(path: &Path) -> PyResult<Vec<Vec<f64>>> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| PyOSError::new_err(format!("cannot read {}: {e}", path.display())))?;
+    let bad = |what: String| PyOSError::new_err(format!("{}: {what}", path.display()));
+    let mut lines = text.lines();
+    let header = TIMESERIES_COLUMNS.join(",");
+    if lines.next() != Some(header.as_str()) {
+        return Err(bad(format!("the header is not `{header}`")));
+    }
+    let mut columns = vec![Vec::new(); TIMESERIES_COLUMNS.len()];
+    for (i, line) in lines.enumerate() {
+        let fields: Vec<&str> = line.split(',').collect();
+        if fields.len() != columns.len() {
+            return Err(bad(format!(
+                "line {}: {} fields, expected {}",
+                i + 2,
+                fields.len(),
+                columns.len()
+            )));
+        }
+        for (column, field) in columns.iter_mut().zip(fields) {
+            column.push(
+                field
+                    .parse()
+                    .map_err(|e| bad(format!("line {}: `{field}`: {e}", i + 2)))?,
+            );
+        }
+    }
+    Ok(columns)
+}
+
+/// The snapshots of the run in `dir` as arrays, or None when it has none.
+fn read_snapshots(py: Python<'_>, dir: &Path) -> PyResult<Option<Py<PyDict>>> {
+    let Ok(reader) = SnapshotReader::open(dir) else {
+        return Ok(None);
+    };
+    let failed = |e: swimfsi::io::snapshot::SnapshotError| PyOSError::new_err(e.to_string());
+    let mut body = Vec::new();
+    let mut nodes = 0;
+    let wake = PyList::empty(py);
+    for entry in &reader.entries {
+        let b = reader.body(entry.snapshot).map_err(failed)?;
+        nodes = b.x.len();
+        for i in 0..nodes {
+            body.extend([b.x[i], b.y[i], b.u[i], b.v[i], b.kappa[i], b.s[i], b.gamma[i]]);
+        }
+        if entry.has_wake {
+            let w = reader.wake(entry.snapshot).map_err(failed)?;
+            let rows: Vec<f64> = (0..w.x.len()).flat_map(|i| [w.x[i], w.y[i], w.gamma[i]]).collect();
+            let array =
+                Array::from_shape_vec((w.x.len(), WAKE_COLUMNS.len()), rows).expect("three values per particle");
+            wake.append(array.into_pyarray(py))?;
+        } else {
+            wake.append(py.None())?;
+        }
+    }
+    let count = reader.entries.len();
+    let body = Array::from_shape_vec((count, nodes, BODY_COLUMNS.len()), body)
+        .map_err(|e| PyOSError::new_err(format!("snapshots of {}: {e}", dir.display())))?;
+    let d = PyDict::new(py);
+    let steps: Vec<i64> = reader.entries.iter().map(|e| e.step as i64).collect();
+    let times: Vec<f64> = reader.entries.iter().map(|e| e.t).collect();
+    d.set_item("step", steps.into_pyarray(py))?;
+    d.set_item("t", times.into_pyarray(py))?;
+    d.set_item("body", body.into_pyarray(py))?;
+    d.set_item("body_columns", BODY_COLUMNS.to_vec())?;
+    d.set_item("wake", wake)?;
+    d.set_item("wake_columns", WAKE_COLUMNS.to_vec())?;
+    Ok(Some(d.unbind()))
+}
+
+/// A serialisable value (summary.json's) as Python's `json.loads` reads it.
+pub(crate) fn json_to_python<T: serde::Serialize>(py: Python<'_>, value: &T) -> PyResult<Py<PyAny>> {
+    let text = serde_json::to_string(value).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    Ok(py.import("json")?.call_method1("loads", (text,))?.unbind())
+}

@@ -1,0 +1,277 @@
+//! `swimfsi.modes`, `swimfsi.stability` and `swimfsi.sweep`: the body's natural frequencies, the reduced
+//! model's stability chart and parameter studies, as dicts of NumPy arrays.
+
+use crate::case::PyCase;
+use crate::run::{json_to_python, temporary_dir};
+use numpy::IntoPyArray;
+use numpy::ndarray::Array2;
+use pyo3::exceptions::{PyOSError, PyRuntimeError, PyTypeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use std::path::PathBuf;
+use swimfsi::Case;
+use swimfsi::beam::{BeamParams, Support, natural_frequencies_supported};
+use swimfsi::coupling::{case_support, fluid_loaded_frequencies_supported};
+use swimfsi::delay::chart::Curve;
+use swimfsi::delay::{Chart, ChartError, ChartSpec};
+use swimfsi::sweep::{PointOutcome, Sweep, SweepOptions, SweepProgress, run_sweep};
+
+/// Natural frequencies of the case's body (Hz), as `swimfsi modes --json` prints them: a dict with
+/// `medium` ("fluid" or "vacuum"), `support` ("free-free", or "clamped-head" for a heave case) and
+/// `frequencies_hz` (ascending NumPy array). In still fluid (default) with the potential-flow added mass
+/// of the body alone, or in vacuum.
+#[pyfunction]
+#[pyo3(signature = (case = None, vacuum = false))]
+pub fn modes(py: Python<'_>, case: Option<PyCase>, vacuum: bool) -> PyResult<Py<PyDict>> {
+    let case = case.map_or_else(Case::default, |c| c.inner);
+    let support = case_support(&case);
+    let frequencies = py
+        .detach(|| match vacuum {
+            true => natural_frequencies_supported(&BeamParams::from_case(&case), None, support)
+                .map_err(|e| format!("modal analysis of the beam in vacuum: {e}")),
+            false => fluid_loaded_frequencies_supported(&case, support)
+                .map_err(|e| format!("fluid-loaded modal analysis: {e}")),
+        })
+        .map_err(PyRuntimeError::new_err)?;
+    let d = PyDict::new(py);
+    d.set_item("medium", if vacuum { "vacuum" } else { "fluid" })?;
+    d.set_item(
+        "support",
+        match support {
+            Support::Free => "free-free",
+            Support::ClampedHead => "clamped-head",
+        },
+    )?;
+    d.set_item("frequencies_hz", frequencies.into_pyarray(py))?;
+    Ok(d.unbind())
+}
+
+/// The stability chart of the reduced model y'' + eta*delta*y' + delta*y = b*y(t - tau) (the paper's
+/// Fig. 8), as `swimfsi stability` computes it; any argument left None takes the command line's default.
+#[pyfunction]
+#[pyo3(signature = (delta = None, eta_delta = None, tau_max = None, tau_step = None, sd_order = None,
+    sd_steps = None, b_limit = None, b_grid = None, grid_steps = None))]
+#[allow(clippy::too_many_arguments)]
+pub fn stability(
+    py: Python<'_>,
+    delta: Option<f64>,
+    eta_delta: Option<Vec<f64>>,
+    tau_max: Option<f64>,
+    tau_step: Option<f64>,
+    sd_order: Option<usize>,
+    sd_steps: Option<usize>,
+    b_limit: Option<f64>,
+    b_grid: Option<usize>,
+    grid_steps: Option<usize>,
+) -> PyResult<Py<PyDict>> {
+    let d = ChartSpec::default();
+    let spec = ChartSpec {
+        delta: delta.unwrap_or(d.delta),
+        eta_delta: eta_delta.unwrap_or(d.eta_delta),
+        tau_max: tau_max.unwrap_or(d.tau_max),
+        tau_step: tau_step.unwrap_or(d.tau_step),
+        sd_order: sd_order.unwrap_or(d.sd_order),
+        sd_steps: sd_steps.unwrap_or(d.sd_steps),
+        b_limit: b_limit.unwrap_or(d.b_limit),
+        b_grid: b_grid.unwrap_or(d.b_grid),
+        grid_steps: grid_steps.unwrap_or(d.grid_steps),
+        ..d
+    };
+    let chart = py.detach(|| Chart::compute(&spec)).map_err(|e| match e {
+        // The library names the command-line flag; Python names the argument.
+        ChartError::InvalidInput { flag, value, rule } => PyValueError::new_err(format!(
+            "{} = {value}: {rule}",
+            flag.trim_start_matches("--").replace('-', "_")
+        )),
+        other => PyRuntimeError::new_err(other.to_string()),
+    })?;
+    let out = PyDict::new(py);
+    out.set_item("delta", spec.delta)?;
+    out.set_item("t1_s", spec.t1())?;
+    out.set_item("eta_delta", spec.eta_delta.clone().into_pyarray(py))?;
+    curves_into(py, &out, &chart.grid)?;
+    let fine = PyDict::new(py);
+    curves_into(py, &fine, &chart.fine)?;
+    out.set_item("fine", fine)?;
+    out.set_item("agreement", json_to_python(py, &chart.agreement)?)?;
+    if let Some(first) = chart.growth.first() {
+        let g = PyDict::new(py);
+        g.set_item("tau_over_t1", first.tau_over_t1.clone().into_pyarray(py))?;
+        g.set_item("b", first.b.clone().into_pyarray(py))?;
+        let stack = |rows: fn(&swimfsi::delay::GrowthGrid) -> &Vec<Vec<f64>>| {
+            let (m, n) = (first.tau_over_t1.len(), first.b.len());
+            let flat: Vec<f64> = chart
+                .growth
+                .iter()
+                .flat_map(|grid| rows(grid).iter().flatten().copied())
+                .collect();
+            numpy::ndarray::Array3::from_shape_vec((chart.growth.len(), m, n), flat).expect("one value per grid point")
+        };
+        g.set_item("spectral_radius", stack(|grid| &grid.spectral_radius).into_pyarray(py))?;
+        g.set_item("growth_rate", stack(|grid| &grid.growth_rate).into_pyarray(py))?;
+        out.set_item("growth", g)?;
+    }
+    out.set_item("wall_seconds", chart.wall_seconds)?;
+    Ok(out.unbind())
+}
+
+/// The curves' delays and critical gains as (eta_delta, delay) arrays, NaN where there is none.
+fn curves_into(py: Python<'_>, out: &Bound<'_, PyDict>, curves: &[Curve]) -> PyResult<()> {
+    let taus = curves.first().map(|c| c.tau_over_t1.clone()).unwrap_or_default();
+    out.set_item("tau_over_t1", taus.clone().into_pyarray(py))?;
+    let field = |pick: fn(&Curve) -> &Vec<Option<f64>>| {
+        let flat: Vec<f64> = curves
+            .iter()
+            .flat_map(|c| pick(c).iter().map(|v| v.unwrap_or(f64::NAN)))
+            .collect();
+        Array2::from_shape_vec((curves.len(), taus.len()), flat).expect("one value per delay")
+    };
+    out.set_item("b_crit_pos", field(|c| &c.b_crit_pos).into_pyarray(py))?;
+    out.set_item("b_crit_neg", field(|c| &c.b_crit_neg).into_pyarray(py))?;
+    out.set_item("check_pos", field(|c| &c.check_pos).into_pyarray(py))?;
+    out.set_item("check_neg", field(|c| &c.check_neg).into_pyarray(py))?;
+    Ok(())
+}
+
+/// Prints a sweep's progress on Python's sys.stderr, one line per finished point.
+struct SweepLines;
+
+impl SweepProgress for SweepLines {
+    fn start(&self, points: usize, to_run: usize) {
+        Python::attach(|py| {
+            let line = format!("swimfsi: sweep of {points} points, {to_run} to run\n");
+            let _ = py
+                .import("sys")
+                .and_then(|sys| sys.getattr("stderr")?.call_method1("write", (line,)));
+        });
+    }
+
+    fn point(&self, done: usize, to_run: usize, id: &str, outcome: &PointOutcome) {
+        let what = match outcome {
+            PointOutcome::Failed(m) => format!("failed: {m}"),
+            _ => "finished".to_string(),
+        };
+        Python::attach(|py| {
+            let line = format!("swimfsi: point {done}/{to_run} ({id}) {what}\n");
+            let _ = py
+                .import("sys")
+                .and_then(|sys| sys.getattr("stderr")?.call_method1("write", (line,)));
+        });
+    }
+}
+
+/// A parameter study over `base` (a Case, default the default case): every combination of the values in
+/// `parameters` ({dotted key: values}, the first key varying fastest) is run, `jobs` at a time, into
+/// `out` as `swimfsi sweep` does (points/<id>/ and results.csv; an interrupted sweep resumes where it
+/// stopped), and results.csv is returned as a dict of NumPy arrays.
+#[pyfunction]
+#[pyo3(signature = (base = None, parameters = None, out = None, jobs = None, retry_failed = false, progress = true))]
+pub fn sweep(
+    py: Python<'_>,
+    base: Option<PyCase>,
+    parameters: Option<&Bound<'_, PyDict>>,
+    out: Option<PathBuf>,
+    jobs: Option<usize>,
+    retry_failed: bool,
+    progress: bool,
+) -> PyResult<Py<PyDict>> {
+    let base = base.map_or_else(Case::default, |c| c.inner);
+    let Some(parameters) = parameters.filter(|p| !p.is_empty()) else {
+        return Err(PyValueError::new_err(
+            "parameters: give at least one {dotted key: values}, e.g. {\"actuation.feedback.delay_over_t1\": [0.5, 1.0]}",
+        ));
+    };
+    let mut specs = Vec::new();
+    for (key, values) in parameters.iter() {
+        let key: String = key
+            .extract()
+            .map_err(|_| PyTypeError::new_err(format!("parameters: keys are dotted case keys, not {key}")))?;
+        let values: Vec<f64> = values
+            .extract()
+            .or_else(|_| values.call_method0("tolist")?.extract())
+            .map_err(|_| PyTypeError::new_err(format!("parameters[{key:?}]: a sequence of numbers")))?;
+        let mut spec = toml::Table::new();
+        spec.insert("key".into(), toml::Value::String(key));
+        spec.insert(
+            "values".into(),
+            toml::Value::Array(values.into_iter().map(toml::Value::Float).collect()),
+        );
+        specs.push(toml::Value::Table(spec));
+    }
+    // The sweep file the command line would read: the same points, the same point ids.
+    let case_table: toml::Table = base.to_toml_string().parse().expect("a case's own TOML parses");
+    let file = toml::Table::from_iter([
+        (
+            "sweep".to_string(),
+            toml::Value::Table(toml::Table::from_iter([(
+                "parameter".to_string(),
+                toml::Value::Array(specs),
+            )])),
+        ),
+        ("case".to_string(), toml::Value::Table(case_table)),
+    ]);
+    let text = toml::to_string(&file).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let sweep = Sweep::from_toml_str(&text, "sweep", None).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let jobs = match jobs {
+        Some(0) => return Err(PyValueError::new_err("jobs = 0: must be at least 1")),
+        Some(j) => j,
+        None => std::thread::available_parallelism().map_or(1, |n| n.get()),
+    };
+    let (dir, temporary) = match out {
+        Some(d) => (d, false),
+        None => (temporary_dir()?, true),
+    };
+    let options = SweepOptions {
+        out: dir.clone(),
+        jobs,
+        shard: None,
+        retry_failed,
+        progress: progress.then(|| std::sync::Arc::new(SweepLines) as std::sync::Arc<dyn SweepProgress>),
+    };
+    let ran = py.detach(|| run_sweep(&sweep, &options));
+    let table = ran
+        .map_err(|e| PyOSError::new_err(e.to_string()))
+        .and_then(|_| read_results(py, &dir.join("results.csv")));
+    if temporary {
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+    table
+}
+
+/// `results.csv` as a dict of NumPy arrays, one per column: numbers as float64 (NaN where empty; `index`
+/// and `steps` as int64 when complete), `true`/`false` columns as bool when complete, others as str.
+fn read_results(py: Python<'_>, path: &std::path::Path) -> PyResult<Py<PyDict>> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| PyOSError::new_err(format!("cannot read {}: {e}", path.display())))?;
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().map(|h| h.split(',').collect()).unwrap_or_default();
+    let mut cells: Vec<Vec<&str>> = vec![Vec::new(); header.len()];
+    for line in lines {
+        for (column, field) in cells.iter_mut().zip(line.split(',')) {
+            column.push(field);
+        }
+    }
+    let numpy = py.import("numpy")?;
+    let out = PyDict::new(py);
+    for (name, column) in header.iter().zip(&cells) {
+        let complete = column.iter().all(|c| !c.is_empty());
+        let numbers: Option<Vec<f64>> = column
+            .iter()
+            .map(|c| if c.is_empty() { Some(f64::NAN) } else { c.parse().ok() })
+            .collect();
+        let bools: Option<Vec<bool>> = column.iter().map(|c| c.parse().ok()).collect();
+        let array = match (numbers, bools) {
+            (Some(x), _) if complete && matches!(*name, "index" | "steps") => x
+                .into_iter()
+                .map(|v| v as i64)
+                .collect::<Vec<_>>()
+                .into_pyarray(py)
+                .into_any(),
+            (Some(x), _) => x.into_pyarray(py).into_any(),
+            (None, Some(b)) => b.into_pyarray(py).into_any(),
+            (None, None) => numpy.call_method1("array", (column.clone(),))?,
+        };
+        out.set_item(*name, array)?;
+    }
+    Ok(out.unbind())
+}

@@ -1,0 +1,182 @@
+"""Flexible self-propelled 2D swimmers after Gross, Roux & Argentina (2019), on the swimfsi Rust core.
+
+Units are SI throughout (2D quantities per unit span). The body's head is at arc length s = 0 (node 0),
+the tail at s = L; V_par is the mean node velocity along the mean body orientation, positive when swimming
+head first. The case keys and their units are those of the case file (`swimfsi init` prints them).
+"""
+
+from os import PathLike
+from typing import Any, Callable, Iterable, Mapping, Optional, Sequence, Union
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: str
+
+_Path = Union[str, PathLike[str]]
+_FloatArray = npt.NDArray[np.float64]
+_IntArray = npt.NDArray[np.int64]
+
+class SimulationError(RuntimeError):
+    """The simulation failed; the run directory keeps the partial time series and failure.json."""
+
+class Case:
+    """A simulation case: the embedded default (the paper's Fig. 2 swimmer) with changes, always valid.
+
+    ``Case()`` is the default. ``Case({"numerics.duration": 1.0, "actuation": {"feedback": {"gain": 0.3}}})``
+    applies dotted or nested keys together. ``case["actuation.feedback.delay"] = 0.589`` sets one key (s)
+    and validates the whole case: a ValueError names key, value, rule and unit, as the command line does
+    (``structure.bending_stiffness = -3: must be > 0 (N m^2)``), and the case keeps its previous value.
+    A whole number given for a float key is taken as that float.
+    """
+
+    def __init__(self, values: Optional[Mapping[str, Any]] = None) -> None:
+        """The default case with ``values`` (dotted or nested keys) applied and validated together."""
+    @staticmethod
+    def from_toml(text: str) -> "Case":
+        """A case from TOML text, merged over the default like a case file (ValueError if invalid)."""
+    @staticmethod
+    def from_file(path: _Path) -> "Case":
+        """A case from a TOML file, merged over the default (OSError if unreadable, ValueError if invalid)."""
+    def to_toml(self) -> str:
+        """Every key as TOML text, as a run writes case.toml; ``Case.from_toml`` reads it back equal."""
+    def __getitem__(self, key: str) -> Any:
+        """The value at a dotted key (a section gives a dict); KeyError for a key the case lacks."""
+    def __setitem__(self, key: str, value: Any) -> None:
+        """Sets a dotted key and validates; ValueError (unknown key, wrong type, out of range)."""
+    def update(self, values: Mapping[str, Any]) -> None:
+        """Sets several keys and validates once (for values only valid together, e.g. dt and delay)."""
+    def __contains__(self, key: str) -> bool: ...
+    def keys(self) -> list[str]:
+        """Every dotted key, sorted."""
+    def to_dict(self) -> dict[str, Any]:
+        """The case as nested dicts, one per section."""
+    def copy(self) -> "Case": ...
+    def __copy__(self) -> "Case": ...
+    def __deepcopy__(self, memo: Any) -> "Case": ...
+    def __eq__(self, other: object) -> bool: ...
+
+class Result:
+    """A run's time series (one sample every ``output.timeseries_every`` steps from t = 0) and summary.
+
+    The arrays hold the very numbers of the run's timeseries.csv.
+    """
+
+    t: _FloatArray
+    """Time (s)."""
+    x_cm: _FloatArray
+    """Centroid x of the nodes (m)."""
+    y_cm: _FloatArray
+    """Centroid y of the nodes (m)."""
+    v_par: _FloatArray
+    """Swimming velocity along the mean body orientation, positive head first (m/s)."""
+    v_perp: _FloatArray
+    """Lateral swimming velocity, V_par's direction turned +90 degrees (m/s)."""
+    tail_lateral: _FloatArray
+    """Lateral displacement of the tail from the centroid in the body frame (m)."""
+    head_curvature: _FloatArray
+    """Spline curvature at node 1, next to the head (1/m)."""
+    tail_curvature: _FloatArray
+    """Spline curvature at node N-1, next to the tail (1/m)."""
+    coupling_iterations: _IntArray
+    """Fluid-structure iterations of the recorded step."""
+    timeseries: dict[str, np.ndarray]
+    """The same arrays under the timeseries.csv column names (t_s, x_cm_m, y_cm_m, v_par_m_s, ...)."""
+    summary: Optional[dict[str, Any]]
+    """summary.json (V-bar ``mean_velocity`` m/s, ``frequency_hz``, ``tail_amplitude_m``, ...); None when
+    a callback stopped the run."""
+    snapshots: Optional[dict[str, Any]]
+    """With ``output.snapshot_every`` (or ``snapshot_interval``): ``step`` (int), ``t`` (s), ``body`` of
+    shape (snapshots, N+1, 7) with columns ``body_columns`` (x_m, y_m, u_m_s, v_m_s, kappa_1_m, s_m,
+    gamma_m2_s, nodes from the head), ``wake``: per snapshot an (M, 3) array (x_m, y_m, gamma_m2_s) or None."""
+    steps: int
+    """Steps run."""
+    stopped_at_step: Optional[int]
+    """The step after which the callback stopped the run; None when it ran to its end."""
+    out: Optional[str]
+    """The run directory, or None when it was a temporary one (removed after reading)."""
+    case: Case
+    """The effective case."""
+
+def run(
+    case: Optional[Case] = None,
+    out: Optional[_Path] = None,
+    progress: bool = True,
+    callback: Optional[Callable[[int, dict[str, float]], Optional[bool]]] = None,
+    callback_every: int = 100,
+    force: bool = False,
+) -> Result:
+    """Runs ``case`` (default: the default case) until its stopping rule ends it.
+
+    The run writes ``out`` as ``swimfsi run --out`` does (timeseries.csv, summary.json, case.toml and
+    checkpoints; FileExistsError for a directory holding a run unless ``force``); without ``out`` it runs
+    in a temporary directory removed afterwards. The GIL is released while Rust steps.
+
+    progress: a progress line on sys.stderr (at most every 0.5 s).
+    callback: called as ``callback(step, observation)`` after every ``callback_every``-th step, with the
+    observation a dict keyed by the timeseries.csv columns (t_s in s, v_par_m_s in m/s, ...). Returning
+    False stops the run after that step (the result then holds the series so far, ``summary`` None and
+    ``stopped_at_step`` the step, unless it was the last step); an exception stops it and is raised.
+    KeyboardInterrupt (Ctrl-C, checked every 0.1 s of wall time) stops the run after its step, writes a
+    checkpoint and is raised with the directory to ``resume`` from (a temporary directory is then kept).
+    Raises SimulationError when the simulation fails.
+    """
+
+def resume(
+    out: _Path,
+    progress: bool = True,
+    callback: Optional[Callable[[int, dict[str, float]], Optional[bool]]] = None,
+    callback_every: int = 100,
+) -> Result:
+    """Continues the interrupted run in ``out`` from its newest good checkpoint (``swimfsi run --resume``)
+    and returns the whole run; its files equal an uninterrupted run's. ValueError if it cannot resume."""
+
+def modes(case: Optional[Case] = None, vacuum: bool = False) -> dict[str, Any]:
+    """Natural bending frequencies of the case's body, as ``swimfsi modes --json``: ``medium`` ("fluid" or
+    "vacuum"), ``support`` ("free-free", or "clamped-head" for a heave case) and ``frequencies_hz`` (Hz,
+    ascending). In still fluid with the body's potential-flow added mass (default), or in vacuum."""
+
+def stability(
+    delta: Optional[float] = None,
+    eta_delta: Optional[Sequence[float]] = None,
+    tau_max: Optional[float] = None,
+    tau_step: Optional[float] = None,
+    sd_order: Optional[int] = None,
+    sd_steps: Optional[int] = None,
+    b_limit: Optional[float] = None,
+    b_grid: Optional[int] = None,
+    grid_steps: Optional[int] = None,
+) -> dict[str, Any]:
+    """Stability chart of the reduced model y'' + eta*delta*y' + delta*y = b*y(t - tau) (Fig. 8), as
+    ``swimfsi stability``; an argument left None takes that command's default (delta = 45.3 s^-2,
+    eta_delta = [0, 0.1, 0.2, 0.3] s^-1, tau_max = 3 T1, tau_step = 0.05 T1, sd_order = 1,
+    sd_steps = 200 per T1, b_limit = 10 delta, b_grid = 0 gains, grid_steps = 20 per T1).
+
+    Returns ``delta`` (s^-2), ``t1_s`` (T1 = 2 pi / sqrt(delta), s), ``eta_delta`` (n,), ``tau_over_t1``
+    (m,), ``b_crit_pos`` and ``b_crit_neg`` (n, m) in s^-2 by semi-discretization, NaN where there is none,
+    ``check_pos``/``check_neg`` the D-subdivision's, ``fine`` (the same on the picture's finer delay grid),
+    ``agreement`` (per eta_delta: max relative difference of the two methods), with ``b_grid`` > 0
+    ``growth`` (``tau_over_t1``, ``b`` in s^-2, ``spectral_radius`` and ``growth_rate`` in 1/s of shape
+    (n, delays, gains)), and ``wall_seconds``. ValueError names the argument, value and rule."""
+
+def sweep(
+    base: Optional[Case] = None,
+    parameters: Optional[Mapping[str, Union[Sequence[float], npt.ArrayLike]]] = None,
+    out: Optional[_Path] = None,
+    jobs: Optional[int] = None,
+    retry_failed: bool = False,
+    progress: bool = True,
+) -> dict[str, np.ndarray]:
+    """A parameter study: every combination of ``parameters`` ({dotted key: values}, the first key varying
+    fastest; the pseudo-keys ``actuation.feedback.delay_over_t1`` and ``actuation.heave.frequency_over_f1``
+    included) over ``base``, run ``jobs`` at a time (default: one per core) into ``out`` as ``swimfsi
+    sweep`` does: ``points/<id>/`` and ``results.csv``, the point ids those of the command line's for the
+    same cases, finished points never rerun (failed ones only with ``retry_failed``), so calling it again
+    on the same ``out`` resumes. Without ``out`` it runs in a temporary directory removed afterwards.
+
+    Returns results.csv as a dict of arrays (no pandas): ``index``, ``id``, one column per parameter
+    (its effective value), ``status`` ("finished", "failed" or "missing"), then ``mean_velocity`` (m/s),
+    ``frequency_hz``, ``period_s``, ``period_over_t1``, ``tail_amplitude_m``, ``amplitude_ratio``, ...,
+    ``wall_time_s``, ``cpu_time_s``; numbers as float64 with NaN where empty.
+    Ctrl-C is acted on only when the sweep returns (the library's sweep has no stop hook yet); stopping
+    the process instead keeps every finished point."""

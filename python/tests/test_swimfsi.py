@@ -1,0 +1,280 @@
+"""The Python module against the `swimfsi` command line built from the same tree.
+
+Each check compares the module with the CLI on the same case (the CLI writes through the same library, so
+the two must agree to the last digit) or with the file the library wrote. The CLI binary is
+$SWIMFSI_BIN, or target/release/swimfsi of this repository, built here with `cargo build --release`
+(a no-op after `cargo test --release`).
+"""
+
+import json
+import os
+import signal
+import subprocess
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import swimfsi
+
+REPO = Path(__file__).resolve().parents[2]
+
+# A short case: 1 s of the default swimmer (800 steps of 1.25 ms), its analysis window within the run.
+SHORT = {"numerics.duration": 1.0, "analysis.window_steps": 400}
+
+
+@pytest.fixture(scope="session")
+def cli() -> Path:
+    given = os.environ.get("SWIMFSI_BIN")
+    if given:
+        return Path(given)
+    subprocess.run(["cargo", "build", "--release", "--quiet", "--bin", "swimfsi"], cwd=REPO, check=True)
+    return REPO / "target" / "release" / "swimfsi"
+
+
+@pytest.fixture(scope="session")
+def cli_short_run(cli, tmp_path_factory):
+    """The CLI's run of SHORT: its directory."""
+    d = tmp_path_factory.mktemp("cli")
+    case_file = d / "case.toml"
+    case_file.write_text(swimfsi.Case(SHORT).to_toml())
+    subprocess.run([str(cli), "run", str(case_file), "--out", str(d / "run"), "--quiet"], check=True)
+    return d / "run"
+
+
+def read_csv(path: Path):
+    """A CSV file's header and its columns as float64 arrays, parsed by Python's own float()."""
+    lines = path.read_text().splitlines()
+    header = lines[0].split(",")
+    rows = [[float(x) for x in line.split(",")] for line in lines[1:]]
+    return header, np.array(rows).T
+
+
+def test_default_case_round_trips_through_toml(tmp_path):
+    case = swimfsi.Case()
+    again = swimfsi.Case.from_toml(case.to_toml())
+    assert again == case
+    assert again.to_toml() == case.to_toml()
+    # The embedded default is the case every CLI command starts from.
+    assert case["actuation.feedback.delay"] == 0.58875
+    assert case["structure.elements"] == 20
+    changed = swimfsi.Case({"structure.damping": 0.02, "fluid": {"density": 998.0}})
+    path = tmp_path / "changed.toml"
+    path.write_text(changed.to_toml())
+    read = swimfsi.Case.from_file(path)
+    assert read == changed and read != case
+    assert read["structure.damping"] == 0.02 and read["fluid.density"] == 998.0
+    assert set(read.keys()) == set(case.keys())
+    assert read.to_dict()["fluid"]["density"] == 998.0
+
+
+def test_dotted_keys_set_and_validate():
+    case = swimfsi.Case()
+    case["actuation.feedback.delay"] = 0.6  # 480 steps of 1.25 ms
+    assert case["actuation.feedback.delay"] == 0.6
+    case["numerics.duration"] = 30  # a whole number for a float key
+    assert case["numerics.duration"] == 30.0 and isinstance(case["numerics.duration"], float)
+    with pytest.raises(ValueError, match="actuation.feedback.delay = 0.589: must be a whole number of time steps"):
+        case["actuation.feedback.delay"] = 0.589
+    assert case["actuation.feedback.delay"] == 0.6, "a refused change leaves the case as it was"
+    # Values valid only together go in one update.
+    case.update({"numerics.dt": 0.001, "actuation.feedback.delay": 0.589})
+    assert case["numerics.dt"] == 0.001
+
+
+def test_bad_key_raises_value_error_naming_it(cli, tmp_path):
+    case = swimfsi.Case()
+    with pytest.raises(ValueError, match="structure.stiff"):
+        case["structure.stiff"] = 1.0
+    with pytest.raises(ValueError, match="structure.stiff"):
+        swimfsi.Case({"structure": {"stiff": 1.0}})
+    with pytest.raises(KeyError, match="structure.stiff"):
+        case["structure.stiff"]
+    # A value out of range: the message the command line prints for the same case file.
+    with pytest.raises(ValueError) as refused:
+        case["structure.bending_stiffness"] = -3.0
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[structure]\nbending_stiffness = -3.0\n")
+    checked = subprocess.run([str(cli), "check", str(bad)], capture_output=True, text=True)
+    assert checked.returncode != 0
+    expected = "structure.bending_stiffness = -3: must be > 0 (N m^2)"
+    assert expected in str(refused.value)
+    assert expected in checked.stderr
+    with pytest.raises(ValueError, match="structure.elements"):
+        case["structure.elements"] = "twenty"
+
+
+def test_a_one_second_run_equals_the_cli_time_series(cli_short_run):
+    header, columns = read_csv(cli_short_run / "timeseries.csv")
+    # A thread that needs the GIL to wake up ticks on while Rust steps: the run does not hold the GIL.
+    ticks, running = [], threading.Event()
+    running.set()
+
+    def tick():
+        while running.is_set():
+            time.sleep(0.01)
+            ticks.append(time.monotonic())
+
+    ticker = threading.Thread(target=tick)
+    ticker.start()
+    started = time.monotonic()
+    try:
+        result = swimfsi.run(swimfsi.Case(SHORT), progress=False)
+    finally:
+        ended = time.monotonic()
+        running.clear()
+        ticker.join()
+    during = [t for t in ticks if started < t < ended]
+    assert len(during) >= 0.5 * (ended - started) / 0.01, (len(during), ended - started)
+    assert result.out is None and result.stopped_at_step is None
+    assert list(result.timeseries) == header
+    for name, column in zip(header, columns):
+        mine = result.timeseries[name]
+        assert mine.shape == column.shape
+        assert np.array_equal(mine, column), name
+    assert np.array_equal(result.t, columns[0]) and np.array_equal(result.v_par, columns[3])
+    assert result.coupling_iterations.dtype == np.int64
+    cli_summary = json.loads((cli_short_run / "summary.json").read_text())
+    assert result.summary["mean_velocity"] == cli_summary["mean_velocity"]
+    assert result.summary["steps"] == result.steps == 800
+    assert result.case == swimfsi.Case(SHORT)
+
+
+def test_a_callback_that_returns_false_stops_the_run_at_its_step(tmp_path, cli_short_run):
+    case = swimfsi.Case(SHORT)
+    dt = case["numerics.dt"]
+    seen = []
+
+    def watch(step, observation):
+        seen.append((step, observation["t_s"]))
+        return step != 200
+
+    out = tmp_path / "stopped"
+    result = swimfsi.run(case, out=out, progress=False, callback=watch, callback_every=10)
+    assert [s for s, _ in seen] == list(range(10, 201, 10))
+    assert all(t == step * dt for step, t in seen)
+    assert result.stopped_at_step == 200 and result.steps == 200 and result.summary is None
+    every = case["output.timeseries_every"]
+    assert len(result.t) == 200 // every + 1 and result.t[-1] == 200 * dt
+    assert list((out / "checkpoints").glob("step-*.ckpt")), "the stop keeps a checkpoint"
+    # Resumed, the run is the uninterrupted one, file for file.
+    resumed = swimfsi.resume(out, progress=False)
+    assert resumed.steps == 800 and resumed.stopped_at_step is None
+    assert (out / "timeseries.csv").read_bytes() == (cli_short_run / "timeseries.csv").read_bytes()
+    assert resumed.summary["mean_velocity"] == json.loads((cli_short_run / "summary.json").read_text())["mean_velocity"]
+
+
+def test_an_exception_in_the_callback_stops_the_run_and_is_raised():
+    def broken(step, observation):
+        raise ZeroDivisionError("from the callback")
+
+    with pytest.raises(ZeroDivisionError, match="from the callback"):
+        swimfsi.run(swimfsi.Case(SHORT), progress=False, callback=broken, callback_every=50)
+
+
+def test_ctrl_c_stops_the_run_cleanly_with_a_checkpoint(tmp_path):
+    # 5 s of swimming (4000 steps) interrupted after a fraction of a second of wall time.
+    case = swimfsi.Case({"numerics.duration": 5.0, "analysis.window_steps": 400})
+    out = tmp_path / "interrupted"
+    timer = threading.Timer(0.5, lambda: os.kill(os.getpid(), signal.SIGINT))
+    timer.start()
+    try:
+        with pytest.raises(KeyboardInterrupt) as stopped:
+            swimfsi.run(case, out=out, progress=False)
+    finally:
+        timer.cancel()
+    assert str(out) in str(stopped.value)
+    checkpoints = list((out / "checkpoints").glob("step-*.ckpt"))
+    assert checkpoints
+    step = int(checkpoints[0].stem.split("-")[1])
+    assert 0 < step < 4000
+    assert not (out / "summary.json").exists()
+
+
+def test_an_occupied_directory_is_refused_without_force(tmp_path):
+    case = swimfsi.Case({"numerics.duration": 0.05, "analysis.window_steps": 20})
+    swimfsi.run(case, out=tmp_path, progress=False)
+    with pytest.raises(FileExistsError, match="force=True"):
+        swimfsi.run(case, out=tmp_path, progress=False)
+    assert swimfsi.run(case, out=tmp_path, progress=False, force=True).steps == 40
+
+
+def test_snapshots_are_the_arrays_the_run_wrote(tmp_path):
+    case = swimfsi.Case(
+        {"numerics.duration": 0.1, "analysis.window_steps": 40, "output.snapshot_every": 40, "output.vtk": False}
+    )
+    result = swimfsi.run(case, out=tmp_path, progress=False)
+    snaps = result.snapshots
+    assert list(snaps["step"]) == [0, 40, 80]
+    assert snaps["body"].shape == (3, 21, 7)
+    for k in range(3):
+        assert np.array_equal(snaps["body"][k], np.load(tmp_path / "snapshots" / f"body_{k:06}.npy"))
+        assert np.array_equal(snaps["wake"][k], np.load(tmp_path / "snapshots" / f"wake_{k:06}.npy"))
+    assert swimfsi.run(swimfsi.Case(SHORT | {"numerics.duration": 0.05, "analysis.window_steps": 20}),
+                       progress=False).snapshots is None
+
+
+@pytest.mark.parametrize(
+    "changes, vacuum",
+    [({}, False), ({}, True), ({"actuation.kind": "heave"}, False)],
+    ids=["fluid", "vacuum", "heave-rig"],
+)
+def test_modes_match_the_cli_json(cli, tmp_path, changes, vacuum):
+    case = swimfsi.Case(changes)
+    case_file = tmp_path / "case.toml"
+    case_file.write_text(case.to_toml())
+    args = [str(cli), "modes", str(case_file), "--json"] + (["--vacuum"] if vacuum else [])
+    expected = json.loads(subprocess.run(args, capture_output=True, text=True, check=True).stdout)
+    got = swimfsi.modes(case, vacuum=vacuum)
+    assert got["medium"] == expected["medium"] and got["support"] == expected["support"]
+    assert np.array_equal(got["frequencies_hz"], np.array(expected["frequencies_hz"]))
+
+
+def test_stability_chart_equals_the_cli_csv(cli, tmp_path):
+    args = dict(eta_delta=[0.0, 0.2], tau_max=1.0, tau_step=0.25, sd_steps=40)
+    chart = swimfsi.stability(**args)
+    subprocess.run(
+        [str(cli), "stability", "--out", str(tmp_path), "--eta-delta", "0,0.2", "--tau-max", "1",
+         "--tau-step", "0.25", "--sd-steps", "40"],
+        check=True, capture_output=True,
+    )
+    lines = (tmp_path / "stability.csv").read_text().splitlines()[1:]
+    value = lambda s: float(s) if s else np.nan  # noqa: E731
+    rows = np.array([[value(x) for x in line.split(",")] for line in lines])
+    n, m = len(args["eta_delta"]), len(chart["tau_over_t1"])
+    assert rows.shape == (n * m, 4)
+    assert np.array_equal(rows[:, 1].reshape(n, m)[0], chart["tau_over_t1"])
+    assert np.array_equal(rows[:, 2].reshape(n, m), chart["b_crit_pos"], equal_nan=True)
+    assert np.array_equal(rows[:, 3].reshape(n, m), chart["b_crit_neg"], equal_nan=True)
+    assert chart["t1_s"] == 2 * np.pi / np.sqrt(45.3)
+    with pytest.raises(ValueError, match="tau_step = -1: "):
+        swimfsi.stability(tau_step=-1.0)
+
+
+def test_sweep_returns_the_cli_table_and_resumes(cli, tmp_path):
+    base = swimfsi.Case({"numerics.duration": 0.1, "analysis.window_steps": 40})
+    damping = [0.005, 0.01]
+    table = swimfsi.sweep(base, {"structure.damping": damping}, out=tmp_path / "py", jobs=2, progress=False)
+    assert list(table["structure.damping"]) == damping
+    assert list(table["status"]) == ["finished", "finished"]
+    assert table["index"].dtype == np.int64 and np.all(np.isfinite(table["mean_velocity"]))
+    # The same sweep as a file for the command line: the same point ids and numbers.
+    sweep_file = tmp_path / "sweep.toml"
+    sweep_file.write_text(
+        '[sweep]\n[[sweep.parameter]]\nkey = "structure.damping"\nvalues = [0.005, 0.01]\n'
+        + "[case]\n" + "".join(f"{k} = {v}\n" for k, v in [("numerics.duration", 0.1), ("analysis.window_steps", 40)])
+    )
+    subprocess.run([str(cli), "sweep", str(sweep_file), "--out", str(tmp_path / "cli"), "--quiet"], check=True,
+                   capture_output=True)
+    header, *rows = (tmp_path / "cli" / "results.csv").read_text().splitlines()
+    cli_columns = list(zip(*(r.split(",") for r in rows)))
+    columns = dict(zip(header.split(","), cli_columns))
+    assert list(table["id"]) == list(columns["id"])
+    assert list(table["mean_velocity"]) == [float(v) for v in columns["mean_velocity"]]
+    # Again into the same directory: nothing is rerun.
+    again = swimfsi.sweep(base, {"structure.damping": damping}, out=tmp_path / "py", progress=False)
+    assert np.array_equal(again["wall_time_s"], table["wall_time_s"])
+    with pytest.raises(ValueError, match="structure.dampin"):
+        swimfsi.sweep(base, {"structure.dampin": damping}, progress=False)
