@@ -6,6 +6,7 @@ head first. The case keys and their units are those of the case file (`swimfsi i
 """
 
 from os import PathLike
+from pathlib import Path
 from typing import Any, Callable, Iterable, Mapping, Optional, Sequence, Union
 
 import numpy as np
@@ -93,7 +94,7 @@ class Result:
     """Steps run."""
     stopped_at_step: Optional[int]
     """The step after which the callback stopped the run; None when it ran to its end."""
-    out: Optional[str]
+    out: Optional[Path]
     """The run directory, or None when it was a temporary one (removed after reading)."""
     case: Case
     """The effective case."""
@@ -156,7 +157,7 @@ def stability(
     (m,), ``b_crit_pos`` and ``b_crit_neg`` (n, m) in s^-2 by semi-discretization, NaN where there is none,
     ``check_pos``/``check_neg`` the D-subdivision's, ``fine`` (the same on the picture's finer delay grid),
     ``agreement`` (per eta_delta: max relative difference of the two methods), with ``b_grid`` > 0
-    ``growth`` (``tau_over_t1``, ``b`` in s^-2, ``spectral_radius`` and ``growth_rate`` in 1/s of shape
+    ``growth`` (``tau_over_t1``, ``b`` in s^-2, ``spectral_radius`` (dimensionless) and ``growth_rate`` (1/s), of shape
     (n, delays, gains)), and ``wall_seconds``. ValueError names the argument, value and rule."""
 
 def sweep(

@@ -221,8 +221,20 @@ fn observation_dict<'py>(py: Python<'py>, o: &Observation) -> PyResult<Bound<'py
     Ok(dict)
 }
 
-/// Runs `case` to its end (its `numerics.stop` rule or `numerics.duration`) and returns its time series and
-/// summary. See the module's stub (swimfsi.pyi) for the arguments.
+/// Runs `case` (default: the default case) until its stopping rule ends it.
+///
+/// The run writes `out` as `swimfsi run --out` does (timeseries.csv, summary.json, case.toml and
+/// checkpoints; FileExistsError for a directory holding a run unless `force`); without `out` it runs
+/// in a temporary directory removed afterwards. The GIL is released while Rust steps.
+///
+/// progress: a progress line on sys.stderr (at most every 0.5 s).
+/// callback: called as `callback(step, observation)` after every `callback_every`-th step, with the
+/// observation a dict keyed by the timeseries.csv columns (t_s in s, v_par_m_s in m/s, ...). Returning
+/// False stops the run after that step (the result then holds the series so far, `summary` None and
+/// `stopped_at_step` the step, unless it was the last step); an exception stops it and is raised.
+/// KeyboardInterrupt (Ctrl-C, checked every 0.1 s of wall time) stops the run after its step, writes a
+/// checkpoint and is raised with the directory to `resume` from (a temporary directory is then kept).
+/// Raises SimulationError when the simulation fails.
 #[pyfunction]
 #[pyo3(signature = (case = None, out = None, progress = true, callback = None, callback_every = 100, force = false))]
 pub fn run(
@@ -248,8 +260,8 @@ pub fn run(
     conclude(py, outcome, &watcher, &dir, temporary, case)
 }
 
-/// Continues the interrupted run in `out` from its newest good checkpoint (like `swimfsi run --resume`),
-/// and returns the whole run's time series and summary.
+/// Continues the interrupted run in `out` from its newest good checkpoint (`swimfsi run --resume`)
+/// and returns the whole run; its files equal an uninterrupted run's. ValueError if it cannot resume.
 #[pyfunction]
 #[pyo3(signature = (out, progress = true, callback = None, callback_every = 100))]
 pub fn resume(

@@ -16,10 +16,9 @@ use swimfsi::delay::chart::Curve;
 use swimfsi::delay::{Chart, ChartError, ChartSpec};
 use swimfsi::sweep::{PointOutcome, Sweep, SweepOptions, SweepProgress, run_sweep};
 
-/// Natural frequencies of the case's body (Hz), as `swimfsi modes --json` prints them: a dict with
-/// `medium` ("fluid" or "vacuum"), `support` ("free-free", or "clamped-head" for a heave case) and
-/// `frequencies_hz` (ascending NumPy array). In still fluid (default) with the potential-flow added mass
-/// of the body alone, or in vacuum.
+/// Natural bending frequencies of the case's body, as `swimfsi modes --json`: `medium` ("fluid" or
+/// "vacuum"), `support` ("free-free", or "clamped-head" for a heave case) and `frequencies_hz` (Hz,
+/// ascending). In still fluid with the body's potential-flow added mass (default), or in vacuum.
 #[pyfunction]
 #[pyo3(signature = (case = None, vacuum = false))]
 pub fn modes(py: Python<'_>, case: Option<PyCase>, vacuum: bool) -> PyResult<Py<PyDict>> {
@@ -46,8 +45,17 @@ pub fn modes(py: Python<'_>, case: Option<PyCase>, vacuum: bool) -> PyResult<Py<
     Ok(d.unbind())
 }
 
-/// The stability chart of the reduced model y'' + eta*delta*y' + delta*y = b*y(t - tau) (the paper's
-/// Fig. 8), as `swimfsi stability` computes it; any argument left None takes the command line's default.
+/// Stability chart of the reduced model y'' + eta*delta*y' + delta*y = b*y(t - tau) (Fig. 8), as
+/// `swimfsi stability`; an argument left None takes that command's default (delta = 45.3 s^-2,
+/// eta_delta = [0, 0.1, 0.2, 0.3] s^-1, tau_max = 3 T1, tau_step = 0.05 T1, sd_order = 1,
+/// sd_steps = 200 per T1, b_limit = 10 delta, b_grid = 0 gains, grid_steps = 20 per T1).
+///
+/// Returns `delta` (s^-2), `t1_s` (T1 = 2 pi / sqrt(delta), s), `eta_delta` (n,), `tau_over_t1`
+/// (m,), `b_crit_pos` and `b_crit_neg` (n, m) in s^-2 by semi-discretization, NaN where there is none,
+/// `check_pos`/`check_neg` the D-subdivision's, `fine` (the same on the picture's finer delay grid),
+/// `agreement` (per eta_delta: max relative difference of the two methods), with `b_grid` > 0
+/// `growth` (`tau_over_t1`, `b` in s^-2, `spectral_radius` (dimensionless) and `growth_rate` (1/s), of shape
+/// (n, delays, gains)), and `wall_seconds`. ValueError names the argument, value and rule.
 #[pyfunction]
 #[pyo3(signature = (delta = None, eta_delta = None, tau_max = None, tau_step = None, sd_order = None,
     sd_steps = None, b_limit = None, b_grid = None, grid_steps = None))]
@@ -160,10 +168,19 @@ impl SweepProgress for SweepLines {
     }
 }
 
-/// A parameter study over `base` (a Case, default the default case): every combination of the values in
-/// `parameters` ({dotted key: values}, the first key varying fastest) is run, `jobs` at a time, into
-/// `out` as `swimfsi sweep` does (points/<id>/ and results.csv; an interrupted sweep resumes where it
-/// stopped), and results.csv is returned as a dict of NumPy arrays.
+/// A parameter study: every combination of `parameters` ({dotted key: values}, the first key varying
+/// fastest; the pseudo-keys `actuation.feedback.delay_over_t1` and `actuation.heave.frequency_over_f1`
+/// included) over `base`, run `jobs` at a time (default: one per core) into `out` as `swimfsi
+/// sweep` does: `points/<id>/` and `results.csv`, the point ids those of the command line's for the
+/// same cases, finished points never rerun (failed ones only with `retry_failed`), so calling it again
+/// on the same `out` resumes. Without `out` it runs in a temporary directory removed afterwards.
+///
+/// Returns results.csv as a dict of arrays (no pandas): `index`, `id`, one column per parameter
+/// (its effective value), `status` ("finished", "failed" or "missing"), then `mean_velocity` (m/s),
+/// `frequency_hz`, `period_s`, `period_over_t1`, `tail_amplitude_m`, `amplitude_ratio`, ...,
+/// `wall_time_s`, `cpu_time_s`; numbers as float64 with NaN where empty.
+/// Ctrl-C is acted on only when the sweep returns (the library's sweep has no stop hook yet); stopping
+/// the process instead keeps every finished point.
 #[pyfunction]
 #[pyo3(signature = (base = None, parameters = None, out = None, jobs = None, retry_failed = false, progress = true))]
 pub fn sweep(

@@ -2,8 +2,8 @@
 
 Each check compares the module with the CLI on the same case (the CLI writes through the same library, so
 the two must agree to the last digit) or with the file the library wrote. The CLI binary is
-$SWIMFSI_BIN, or target/release/swimfsi of this repository, built here with `cargo build --release`
-(a no-op after `cargo test --release`).
+$SWIMFSI_BIN, or release/swimfsi in this repository's cargo target directory, built here with
+`cargo build --release` (a no-op after `cargo test --release`).
 """
 
 import json
@@ -31,7 +31,7 @@ def cli() -> Path:
     if given:
         return Path(given)
     subprocess.run(["cargo", "build", "--release", "--quiet", "--bin", "swimfsi"], cwd=REPO, check=True)
-    return REPO / "target" / "release" / "swimfsi"
+    return Path(os.environ.get("CARGO_TARGET_DIR", REPO / "target")) / "release" / "swimfsi"
 
 
 @pytest.fixture(scope="session")
