@@ -127,7 +127,8 @@ def test_a_one_second_run_equals_the_cli_time_series(cli_short_run):
         running.clear()
         ticker.join()
     during = [t for t in ticks if started < t < ended]
-    assert len(during) >= 0.5 * (ended - started) / 0.01, (len(during), ended - started)
+    # Held throughout, the GIL would let it tick at most once per 0.1 s signal check; free, about 100 per s.
+    assert len(during) >= 0.25 * (ended - started) / 0.01, (len(during), ended - started)
     assert result.out is None and result.stopped_at_step is None
     assert list(result.timeseries) == header
     for name, column in zip(header, columns):
@@ -178,18 +179,23 @@ def test_ctrl_c_stops_the_run_cleanly_with_a_checkpoint(tmp_path):
     # 5 s of swimming (4000 steps) interrupted after a fraction of a second of wall time.
     case = swimfsi.Case({"numerics.duration": 5.0, "analysis.window_steps": 400})
     out = tmp_path / "interrupted"
-    timer = threading.Timer(0.5, lambda: os.kill(os.getpid(), signal.SIGINT))
-    timer.start()
+    # SIGINT 0.2 s after step 200, while Rust steps with the GIL released: the signal check catches it.
+    timer = threading.Timer(0.2, lambda: os.kill(os.getpid(), signal.SIGINT))
+
+    def start_timer(step, observation):
+        if step == 200:
+            timer.start()
+
     try:
         with pytest.raises(KeyboardInterrupt) as stopped:
-            swimfsi.run(case, out=out, progress=False)
+            swimfsi.run(case, out=out, progress=False, callback=start_timer, callback_every=200)
     finally:
         timer.cancel()
     assert str(out) in str(stopped.value)
     checkpoints = list((out / "checkpoints").glob("step-*.ckpt"))
     assert checkpoints
     step = int(checkpoints[0].stem.split("-")[1])
-    assert 0 < step < 4000
+    assert 200 < step < 4000
     assert not (out / "summary.json").exists()
 
 
