@@ -170,7 +170,7 @@ def sweep(
 ) -> dict[str, np.ndarray]:
     """A parameter study: every combination of ``parameters`` ({dotted key: values}, the first key varying
     fastest; the pseudo-keys ``actuation.feedback.delay_over_t1`` and ``actuation.heave.frequency_over_f1``
-    included) over ``base``, run ``jobs`` at a time (default: one per core) into ``out`` as ``swimfsi
+    included) over ``base``, run ``jobs`` at a time (1 to 1024; default: one per core) into ``out`` as ``swimfsi
     sweep`` does: ``points/<id>/`` and ``results.csv``, the point ids those of the command line's for the
     same cases, finished points never rerun (failed ones only with ``retry_failed``), so calling it again
     on the same ``out`` resumes. Without ``out`` it runs in a temporary directory removed afterwards.

@@ -141,6 +141,9 @@ fn curves_into(py: Python<'_>, out: &Bound<'_, PyDict>, curves: &[Curve]) -> PyR
     Ok(())
 }
 
+/// Most parallel runs of a sweep: each is a thread of its own.
+const MAX_JOBS: usize = 1024;
+
 /// Prints a sweep's progress on Python's sys.stderr, one line per finished point.
 struct SweepLines;
 
@@ -170,7 +173,7 @@ impl SweepProgress for SweepLines {
 
 /// A parameter study: every combination of `parameters` ({dotted key: values}, the first key varying
 /// fastest; the pseudo-keys `actuation.feedback.delay_over_t1` and `actuation.heave.frequency_over_f1`
-/// included) over `base`, run `jobs` at a time (default: one per core) into `out` as `swimfsi
+/// included) over `base`, run `jobs` at a time (1 to 1024; default: one per core) into `out` as `swimfsi
 /// sweep` does: `points/<id>/` and `results.csv`, the point ids those of the command line's for the
 /// same cases, finished points never rerun (failed ones only with `retry_failed`), so calling it again
 /// on the same `out` resumes. Without `out` it runs in a temporary directory removed afterwards.
@@ -230,10 +233,14 @@ pub fn sweep(
     let text = toml::to_string(&file).map_err(|e| PyValueError::new_err(e.to_string()))?;
     let sweep = Sweep::from_toml_str(&text, "sweep", None).map_err(|e| PyValueError::new_err(e.to_string()))?;
     let jobs = match jobs {
-        Some(0) => return Err(PyValueError::new_err("jobs = 0: must be at least 1")),
+        Some(j) if !(1..=MAX_JOBS).contains(&j) => {
+            return Err(PyValueError::new_err(format!("jobs = {j}: must be in [1, {MAX_JOBS}]")));
+        }
         Some(j) => j,
         None => std::thread::available_parallelism().map_or(1, |n| n.get()),
-    };
+    }
+    // More threads than points would only idle.
+    .min(sweep.points.len());
     let (dir, temporary) = match out {
         Some(d) => (d, false),
         None => (temporary_dir()?, true),
