@@ -9,7 +9,7 @@
 //! max(1 s, 2 tau). Printed beside the linear predictions at rest and with the wake's share at the window's
 //! mean V_par. CPU-heavy (a run of the default case costs minutes of CPU per simulated 10 s while the body is
 //! nearly at rest): `cargo run --release --example onset_measure -- [--duration 10] [--damping 0.005,0.01]
-//! [--delays 0.5,0.63,0.85,1.15,1.4] [--modes 1,2] [CASE.toml]`.
+//! [--delays 0.5,0.63,0.85,1.15,1.4] [--modes 1,2] [--amplitude 1e-5] [CASE.toml]`.
 
 use anyhow::{Context, bail};
 use nalgebra::DVector;
@@ -18,8 +18,15 @@ use swimfsi::onset::wake::rightmost_with_wake;
 use swimfsi::onset::{LinearModel, delay_steps_of};
 use swimfsi::sim::Simulation;
 
-/// Tail displacement of the initial bend (m).
-const AMPLITUDE: f64 = 1e-3;
+/// Tail displacement of the initial bend (m), unless `--amplitude` says otherwise. At 10 um the coupling
+/// iterations stall at their relative tolerance (the multipole sum's error does not shrink with the
+/// motion); at 1 mm the modes that grow at 0.4 1/s reach 30-50 mm within 10 s and saturate (the Fig. 2
+/// run's mode 1 does at 0.033 m), which pulls the fitted slope below the linear rate.
+const AMPLITUDE: f64 = 1e-4;
+
+/// Tail deflection (m) beyond which a run is no longer fitted: well below the 0.033 m where the Fig. 2
+/// run's mode 1 saturates.
+const LINEAR_LIMIT: f64 = 5e-3;
 
 fn list(text: &str, option: &str) -> anyhow::Result<Vec<f64>> {
     text.split(',')
@@ -55,10 +62,11 @@ fn deformation(x: &[f64], y: &[f64], theta: &[f64], length: f64) -> DVector<f64>
     dq
 }
 
-/// Least-squares slope of ln|xi| at its successive peaks after `from` (s); None with fewer than 4 peaks.
-fn peak_growth(t: &[f64], xi: &[f64], from: f64) -> Option<f64> {
+/// Least-squares slope of ln|xi| at its successive peaks in [`from`, `until`] (s); None with fewer than 4
+/// peaks.
+fn peak_growth(t: &[f64], xi: &[f64], from: f64, until: f64) -> Option<f64> {
     let pts: Vec<(f64, f64)> = (1..xi.len() - 1)
-        .filter(|&k| t[k] >= from && xi[k].abs() >= xi[k - 1].abs() && xi[k].abs() > xi[k + 1].abs())
+        .filter(|&k| t[k] >= from && t[k] <= until && xi[k].abs() >= xi[k - 1].abs() && xi[k].abs() > xi[k + 1].abs())
         .map(|k| (t[k], xi[k].abs().ln()))
         .collect();
     if pts.len() < 4 {
@@ -83,6 +91,7 @@ fn main() -> anyhow::Result<()> {
         vec![1.0, 2.0],
     );
     let mut case = swimfsi::Case::default();
+    let mut amplitude = AMPLITUDE;
     while let Some(a) = args.next() {
         let mut value = || args.next().with_context(|| format!("{a} needs a value"));
         match a.as_str() {
@@ -90,15 +99,19 @@ fn main() -> anyhow::Result<()> {
             "--damping" => etas = list(&value()?, "--damping")?,
             "--delays" => delays = list(&value()?, "--delays")?,
             "--modes" => seeds = list(&value()?, "--modes")?,
+            "--amplitude" => amplitude = value()?.parse().context("--amplitude: not a number")?,
             path => case = swimfsi::Case::from_file(std::path::Path::new(path))?,
         }
     }
     if !(duration > 0.0 && duration <= 20.0) {
         bail!("--duration {duration}: allowed: 0 < s <= 20 (simulated seconds)");
     }
+    if !(amplitude > 0.0 && amplitude <= 0.05) {
+        bail!("--amplitude {amplitude}: allowed: 0 < m <= 0.05 (tail displacement of the initial bend)");
+    }
     let f1 = case.analysis.first_natural_frequency;
     println!(
-        "eta,tau_over_t1,tau_steps,seeded_mode,mode,measured_per_s,predicted_per_s,mean_v_par,predicted_wake_per_s"
+        "eta,tau_over_t1,tau_steps,seeded_mode,mode,measured_per_s,predicted_per_s,mean_v_par,predicted_wake_per_s,largest_tail_m,fitted_until_s"
     );
     for &eta in &etas {
         for &tau_over_t1 in &delays {
@@ -118,7 +131,7 @@ fn main() -> anyhow::Result<()> {
                 let mut state = sim.state();
                 let phi = &model.shapes[seed - 1];
                 let nn = phi.len() / 3;
-                let scale = AMPLITUDE / phi[3 * (nn - 1) + 1].abs();
+                let scale = amplitude / phi[3 * (nn - 1) + 1].abs();
                 for i in 0..phi.len() {
                     state.beam.q[i] += scale * phi[i];
                 }
@@ -133,13 +146,30 @@ fn main() -> anyhow::Result<()> {
                 }
                 sim.set_state(state)?;
                 let (mut t, mut xi, mut vpar) = (Vec::new(), vec![Vec::new(); model.modes()], Vec::new());
+                // The largest tail deflection from the fitted straight body (m): the run stayed linear when
+                // it is small against the 0.03 m at which the modes saturate.
+                let mut largest_tail: f64 = 0.0;
+                let mut until = f64::INFINITY;
                 for _ in 0..c.total_steps() {
-                    let obs = sim.step()?;
+                    let obs = match sim.step() {
+                        Ok(obs) => obs,
+                        Err(e) => {
+                            // What ran before the failure is still a measurement; the row says where it ends.
+                            eprintln!("eta = {eta}, tau/T1 = {tau_over_t1}, mode {seed}: {e}");
+                            until = until.min(t.last().copied().unwrap_or(0.0));
+                            break;
+                        }
+                    };
                     let s = sim.beam().state();
                     let x: Vec<f64> = (0..nn).map(|i| s.q[3 * i]).collect();
                     let y: Vec<f64> = (0..nn).map(|i| s.q[3 * i + 1]).collect();
                     let th: Vec<f64> = (0..nn).map(|i| s.q[3 * i + 2]).collect();
-                    let amps = model.modal_amplitudes(&deformation(&x, &y, &th, c.structure.length));
+                    let bend = deformation(&x, &y, &th, c.structure.length);
+                    largest_tail = largest_tail.max(bend[3 * (nn - 1) + 1].abs());
+                    if largest_tail > LINEAR_LIMIT && until.is_infinite() {
+                        until = obs.t;
+                    }
+                    let amps = model.modal_amplitudes(&bend);
                     for (n, a) in amps.into_iter().enumerate() {
                         xi[n].push(a);
                     }
@@ -153,14 +183,15 @@ fn main() -> anyhow::Result<()> {
                 let dry = sys.rightmost_per_mode()?;
                 let wet = (mean_v > 0.01).then(|| rightmost_with_wake(&sys, &model.wake_table(&c, mean_v, 100), &dry));
                 for n in 0..model.modes() {
-                    let measured = peak_growth(&t, &xi[n], from);
+                    let measured = peak_growth(&t, &xi[n], from, until);
                     let fmt = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v:.4}"));
                     println!(
-                        "{eta},{tau_over_t1},{steps},{seed},{},{},{},{mean_v:.4},{}",
+                        "{eta},{tau_over_t1},{steps},{seed},{},{},{},{mean_v:.4},{},{largest_tail:.2e},{:.2}",
                         n + 1,
                         fmt(measured),
                         fmt(dry[n].map(|r| r.growth_rate())),
-                        fmt(wet.as_ref().map_or(dry[n], |w| w[n]).map(|r| r.growth_rate()))
+                        fmt(wet.as_ref().map_or(dry[n], |w| w[n]).map(|r| r.growth_rate())),
+                        until.min(duration)
                     );
                 }
             }

@@ -104,6 +104,10 @@ enum Command {
         /// Parallel runs (default: one per core).
         #[arg(long)]
         jobs: Option<usize>,
+        /// Run no point: draw the swept item from the points that have finished in --out (a sweep still
+        /// running elsewhere, or stopped), and say what the rest would cost.
+        #[arg(long)]
+        finished_only: bool,
     },
     /// Stability chart of the reduced delayed oscillator (the paper's Fig. 8) by semi-discretization,
     /// checked against the D-subdivision: writes stability.csv, chart.json, chart.png, chart.svg.
@@ -160,11 +164,13 @@ pub fn main() -> ExitCode {
             out,
             quick,
             jobs,
+            finished_only,
         } => crate::reproduce::reproduce(
             figure,
             &out,
             quick,
             jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())),
+            finished_only,
             Some(progress::PointProgress::shared()),
         )
         .map(|table| print!("{table}")),

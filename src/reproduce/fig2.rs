@@ -65,7 +65,7 @@ pub fn fig2(out: &Path, quick: bool) -> anyhow::Result<String> {
         Ok(())
     };
     let first_period = 1.0 / gait.frequency_hz;
-    let (chart, _) = spine_chart_ending(&run, end, Some(first_period), "a period of the first-mode phase")?;
+    let (chart, _) = spine_chart_ending(&run, end, Some(first_period), "a first-mode period")?;
     write(chart, "fig2a_first_mode")?;
     write(velocity_chart(&run)?, "fig2b_velocity")?;
     let late = case.numerics.duration > 2.0 * end;

@@ -62,25 +62,66 @@ fn preset(figure: Figure, quick: bool) -> Option<&'static str> {
     })
 }
 
-/// Runs the sweep preset of a swept figure into `out` and returns the sweep.
+/// Runs the sweep preset of a swept figure into `out` (or, `finished_only`, none of its points) and returns
+/// the sweep.
 fn run_preset(
     figure: Figure,
     out: &Path,
     quick: bool,
     jobs: usize,
+    finished_only: bool,
     progress: Option<Arc<dyn SweepProgress>>,
 ) -> anyhow::Result<Sweep> {
     let text = preset(figure, quick).expect("swept figures have presets");
     let sweep = Sweep::from_toml_str(text, &format!("{figure:?} preset"), None)?;
+    run_or_draw(figure, &sweep, out, jobs, finished_only, progress)?;
+    Ok(sweep)
+}
+
+/// Runs the missing points of `sweep` into `out`; or, `finished_only`, says how many are finished and what
+/// the rest would cost, and rebuilds `results.csv` from the finished ones, running none (to draw a sweep
+/// that is still running elsewhere).
+fn run_or_draw(
+    figure: Figure,
+    sweep: &Sweep,
+    out: &Path,
+    jobs: usize,
+    finished_only: bool,
+    progress: Option<Arc<dyn SweepProgress>>,
+) -> anyhow::Result<()> {
+    let announce = ExpectedCost::new(figure, out, sweep, jobs, progress);
+    if finished_only {
+        let finished = sweep
+            .points
+            .iter()
+            .filter(|p| out.join("points").join(&p.id).join("summary.json").is_file())
+            .count();
+        if finished == 0 {
+            bail!(
+                "--finished-only: no point of the {figure:?} preset has finished in {}",
+                out.display()
+            );
+        }
+        let left = sweep.points.len() - finished;
+        eprintln!(
+            "{figure:?}: {finished} of {} points finished in {}, drawn; {left} not run (--finished-only), \
+             expected for them: {}.",
+            sweep.points.len(),
+            out.display(),
+            announce.estimate(left),
+        );
+        crate::sweep::collect(out)?;
+        return Ok(());
+    }
     let options = SweepOptions {
         out: out.to_path_buf(),
         jobs,
         shard: None,
         retry_failed: false,
-        progress: Some(Arc::new(ExpectedCost::new(figure, out, &sweep, jobs, progress))),
+        progress: Some(Arc::new(announce)),
     };
-    run_sweep(&sweep, &options)?;
-    Ok(sweep)
+    run_sweep(sweep, &options)?;
+    Ok(())
 }
 
 /// CPU seconds per simulated second of the default case on one core, measured at commit 0bf8d3f over 60 s
@@ -132,8 +173,9 @@ fn hours_or_minutes(seconds: f64) -> String {
     }
 }
 
-impl SweepProgress for ExpectedCost {
-    fn start(&self, points: usize, to_run: usize) {
+impl ExpectedCost {
+    /// The expected CPU time of `to_run` points and the wall time at `jobs` parallel runs, as a sentence.
+    fn estimate(&self, to_run: usize) -> String {
         let (shortest, longest) = self.run_length_s();
         let cpu_s = |s: f64| to_run as f64 * s * CPU_PER_SIMULATED_SECOND;
         let span = if shortest < longest {
@@ -148,15 +190,24 @@ impl SweepProgress for ExpectedCost {
                 hours_or_minutes(cpu_s(longest))
             )
         };
+        format!(
+            "{span}, at most about {} of wall time {} at a time, from the default case's \
+             {CPU_PER_SIMULATED_SECOND} CPU s per simulated second measured on one core",
+            hours_or_minutes(cpu_s(longest) / self.jobs.min(to_run.max(1)) as f64),
+            self.jobs,
+        )
+    }
+}
+
+impl SweepProgress for ExpectedCost {
+    fn start(&self, points: usize, to_run: usize) {
         eprintln!(
-            "{:?}: {points} points in {}, {} already done; {to_run} to run, {} at a time. Expected: {span}, \
-             at most about {} of wall time, from the default case's {CPU_PER_SIMULATED_SECOND} CPU s per \
-             simulated second measured on one core. The sweep is resumable: rerun the command to continue.",
+            "{:?}: {points} points in {}, {} already done; {to_run} to run. Expected: {}. The sweep is \
+             resumable: rerun the command to continue.",
             self.figure,
             self.out.display(),
             points - to_run,
-            self.jobs,
-            hours_or_minutes(cpu_s(longest) / self.jobs.min(to_run.max(1)) as f64),
+            self.estimate(to_run),
         );
         if let Some(p) = &self.inner {
             p.start(points, to_run);
@@ -177,14 +228,22 @@ impl SweepProgress for ExpectedCost {
 }
 
 /// Reproduces `figure` into `out` with `jobs` parallel runs; returns the text to show (the table of Table 1,
-/// of Fig. 4's peaks and of the wake accuracy, empty for the others).
+/// of Fig. 4's peaks, of the sensitivity and of the wake accuracy, empty for the others). `finished_only`
+/// (the swept items: Fig. 4, 5, 6a, 6b, 7 and the sensitivity) runs no point and draws the finished ones.
 pub fn reproduce(
     figure: Figure,
     out: &Path,
     quick: bool,
     jobs: usize,
+    finished_only: bool,
     progress: Option<Arc<dyn SweepProgress>>,
 ) -> anyhow::Result<String> {
+    let swept = preset(figure, quick).is_some() || figure == Figure::Sensitivity;
+    if finished_only && !swept {
+        bail!(
+            "--finished-only: {figure:?} is not a sweep; it applies to fig4, fig5, fig6a, fig6b, fig7 and sensitivity"
+        );
+    }
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     match figure {
         Figure::Table1 => table1(out),
@@ -196,13 +255,13 @@ pub fn reproduce(
             Ok(String::new())
         }
         Figure::Fig4 => {
-            let sweep = run_preset(figure, out, quick, jobs, progress)?;
+            let sweep = run_preset(figure, out, quick, jobs, finished_only, progress)?;
             fig4(&sweep, out)
         }
         Figure::WakeAccuracy => wake_accuracy::wake_accuracy(out, quick, jobs, progress),
-        Figure::Sensitivity => sensitivity::sensitivity(out, quick, jobs, progress),
+        Figure::Sensitivity => sensitivity::sensitivity(out, quick, jobs, finished_only, progress),
         _ => {
-            let sweep = run_preset(figure, out, quick, jobs, progress)?;
+            let sweep = run_preset(figure, out, quick, jobs, finished_only, progress)?;
             let points = swept::label_points(&sweep, out)?;
             let f1 = Case::default().analysis.first_natural_frequency;
             let (y_column, y_label, x_label, x_scale) = match figure {

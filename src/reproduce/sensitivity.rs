@@ -5,7 +5,7 @@
 //! V-bar, frequency and mode of every delay under the three resolutions into DIR/sensitivity.csv and .md.
 
 use super::swept::{LabelledPoint, label_points};
-use crate::sweep::{Sweep, SweepOptions, SweepProgress, run_sweep};
+use crate::sweep::{Sweep, SweepProgress};
 use anyhow::Context;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -52,6 +52,7 @@ pub(super) fn sensitivity(
     out: &Path,
     quick: bool,
     jobs: usize,
+    finished_only: bool,
     progress: Option<Arc<dyn SweepProgress>>,
 ) -> anyhow::Result<String> {
     let mut labelled: Vec<(Sweep, Vec<LabelledPoint>)> = Vec::new();
@@ -62,20 +63,13 @@ pub(super) fn sensitivity(
             None,
         )?;
         let dir = out.join(name);
-        let options = SweepOptions {
-            out: dir.clone(),
-            jobs,
-            shard: None,
-            retry_failed: false,
-            progress: Some(Arc::new(super::ExpectedCost::new(
-                super::Figure::Sensitivity,
-                &dir,
-                &sweep,
-                jobs,
-                progress.clone(),
-            ))),
-        };
-        run_sweep(&sweep, &options)?;
+        let figure = super::Figure::Sensitivity;
+        if finished_only && !dir.join("points").is_dir() {
+            // A resolution not yet started: its column says "not finished".
+            labelled.push((sweep, Vec::new()));
+            continue;
+        }
+        super::run_or_draw(figure, &sweep, &dir, jobs, finished_only, progress.clone())?;
         let points = label_points(&sweep, &dir)?;
         labelled.push((sweep, points));
     }

@@ -426,7 +426,7 @@ pub fn spine_chart_ending(
     let xr = padded_range(all.iter().map(|p| p.0), 0.05);
     let yr = padded_range(all.iter().map(|p| p.1), 0.6);
     let title = match period {
-        Some(p) => format!("Spine over {which}, T = {p:.4} s to t = {t_end:.2} s, rigid motion removed"),
+        Some(p) => format!("Spine over {which} (T = {p:.4} s, ending at {t_end:.2} s), rigid motion removed"),
         None => "Spine, rigid motion removed".into(),
     };
     let mut c = LineChart::new(

@@ -177,7 +177,7 @@ pub fn write_vorticity_png(picture: &VorticityPicture, path: &Path) -> Result<()
             .unwrap_or(1.0)
             .max(1e-300);
         let caption = format!(
-            "{}: vorticity, full colour at +-{scale:.3} 1/s (cores widened to the particle spacing)",
+            "{}: full colour at +-{scale:.3} 1/s (cores widened to the particle spacing)",
             picture.title
         );
         root.fill(&WHITE).map_err(|e| draw_err(e.to_string()))?;
