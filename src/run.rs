@@ -19,7 +19,8 @@
 //! ## Checkpoints and resuming
 //!
 //! A run writes `checkpoints/step-N.ckpt` ([`crate::checkpoint`]) every `output.checkpoint_every` steps,
-//! whenever `output.checkpoint_interval` wall seconds passed since the last one, and when the
+//! whenever `output.checkpoint_interval` wall seconds passed since the last one (the first one already after
+//! [`FIRST_CHECKPOINT_AFTER_S`] when the interval is longer), and when the
 //! [`RunControl::stop`] flag is raised (Ctrl-C or SIGTERM at the command line): then it finishes the current
 //! step, checkpoints, keeps the partial time series and returns [`RunError::Interrupted`]. [`resume_run`]
 //! continues a run directory from its newest good checkpoint with `DIR/case.toml` as the case; the resumed
@@ -55,16 +56,6 @@ pub const TIMESERIES_COLUMNS: [&str; 9] = [
     "head_curvature_1_m",
     "tail_curvature_1_m",
     "coupling_iterations",
-];
-
-/// Files of a finished, failed or interrupted run, refused in an occupied directory without `force`.
-const RUN_FILES: [&str; 6] = [
-    "timeseries.csv",
-    "timeseries.csv.partial",
-    "summary.json",
-    "case.toml",
-    "failure.json",
-    "checkpoints",
 ];
 
 /// Checkpoints kept in `DIR/checkpoints`: the newest ones, so a damaged newest still leaves one to resume.
@@ -213,10 +204,15 @@ pub fn run_case(case: &Case, options: &RunOptions) -> Result<RunSummary, RunErro
     run_case_with(case, options, &RunControl::default())
 }
 
+/// The case's hash as a directory marker and sweep point id name it: [`checkpoint::case_hash`] in 16 hex digits.
+pub fn case_id(case: &Case) -> String {
+    format!("{:016x}", checkpoint::case_hash(case))
+}
+
 /// [`run_case`] under outside control (a stop flag).
 pub fn run_case_with(case: &Case, options: &RunOptions, control: &RunControl) -> Result<RunSummary, RunError> {
     let out = &options.out;
-    io::prepare_output_dir(out, &RUN_FILES, options.force)?;
+    io::claim_output_dir(out, "run", &case_id(case), options.force)?;
     io::write_atomic(&out.join("case.toml"), case.to_toml_string().as_bytes())?;
     let started = Instant::now();
     let cpu_started = run_cpu_time();
@@ -241,6 +237,12 @@ pub fn run_case_with(case: &Case, options: &RunOptions, control: &RunControl) ->
 pub fn resume_run(options: &RunOptions, control: &RunControl) -> Result<RunSummary, RunError> {
     let dir = &options.out;
     let refuse = |why: String| RunError::Resume { dir: dir.clone(), why };
+    if let Some(m) = io::read_marker(dir).filter(|m| m.command != "run") {
+        return Err(refuse(format!(
+            "it holds the output of `swimfsi {}`, not a run",
+            m.command
+        )));
+    }
     if dir.join("summary.json").exists() {
         return Err(refuse("the run already finished (summary.json is there)".into()));
     }
@@ -255,8 +257,10 @@ pub fn resume_run(options: &RunOptions, control: &RunControl) -> Result<RunSumma
     let found = checkpoint::list(&checkpoint::dir_of(dir));
     if found.is_empty() {
         return Err(refuse(format!(
-            "no checkpoint in {}",
-            checkpoint::dir_of(dir).display()
+            "no checkpoint in {} (the run stopped before its first one, written after {FIRST_CHECKPOINT_AFTER_S} s              of wall time or output.checkpoint_every steps); start it again with `swimfsi run {} --out {} --force`",
+            checkpoint::dir_of(dir).display(),
+            dir.join("case.toml").display(),
+            dir.display()
         )));
     }
     // Temporary files of atomic writes a killed run left behind.
@@ -616,6 +620,10 @@ impl RecorderState {
     }
 }
 
+/// Wall time (s) after which a run (or a resumed segment) writes its first checkpoint when
+/// `output.checkpoint_interval` is longer: the later ones follow that interval.
+pub const FIRST_CHECKPOINT_AFTER_S: f64 = 60.0;
+
 /// Writes checkpoints on the case's schedule into `DIR/checkpoints`, keeping the newest few.
 struct Checkpointer {
     dir: PathBuf,
@@ -623,6 +631,8 @@ struct Checkpointer {
     interval: f64,
     last: Instant,
     case_hash: u64,
+    /// Checkpoints written in this segment.
+    written: usize,
     /// The encoded file, its allocation reused between checkpoints.
     buf: Vec<u8>,
 }
@@ -635,13 +645,20 @@ impl Checkpointer {
             interval: case.output.checkpoint_interval,
             last: Instant::now(),
             case_hash: checkpoint::case_hash(case),
+            written: 0,
             buf: Vec::new(),
         }
     }
 
     fn due(&self, step: usize) -> bool {
+        // The first checkpoint of a segment comes early: a run killed in its first minutes loses at most
+        // one of them. Only the clock changes; what a checkpoint holds does not.
+        let interval = match self.written {
+            0 => self.interval.min(FIRST_CHECKPOINT_AFTER_S),
+            _ => self.interval,
+        };
         (self.every > 0 && step.is_multiple_of(self.every))
-            || (self.interval > 0.0 && self.last.elapsed().as_secs_f64() >= self.interval)
+            || (interval > 0.0 && self.last.elapsed().as_secs_f64() >= interval)
     }
 
     /// Syncs the time series, then writes the state atomically: a checkpoint on disk never points past the
@@ -658,6 +675,7 @@ impl Checkpointer {
             let _ = std::fs::remove_file(old);
         }
         self.last = Instant::now();
+        self.written += 1;
         Ok(path)
     }
 }
@@ -877,3 +895,27 @@ pub trait RunProgress: Send + Sync {
 }
 
 impl RunProgress for () {}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::time::Duration;
+
+    /// The default case's clock of 600 s writes its first checkpoint after a minute, the next ones after
+    /// 600 s again (the issue-21 run killed after 9 minutes lost everything).
+    #[test]
+    fn the_first_checkpoint_comes_after_a_minute() {
+        let case = Case::default();
+        assert_eq!(case.output.checkpoint_interval, 600.0);
+        let mut c = Checkpointer::new(&case, Path::new("unused"));
+        let ago = |s: f64| Instant::now() - Duration::from_secs_f64(s);
+        c.last = ago(FIRST_CHECKPOINT_AFTER_S - 5.0);
+        assert!(!c.due(1));
+        c.last = ago(FIRST_CHECKPOINT_AFTER_S + 1.0);
+        assert!(c.due(1));
+        c.written = 1;
+        assert!(!c.due(1));
+        c.last = ago(601.0);
+        assert!(c.due(1));
+    }
+}

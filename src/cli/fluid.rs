@@ -9,22 +9,15 @@
 
 use crate::Case;
 use crate::fluid::plate::{self, PlateFailure, PlateReport};
-use crate::io::write_atomic;
+use crate::io::{self, write_atomic};
 use anyhow::Context;
 use std::path::Path;
 
-pub fn run(case_path: &Path, out: &Path) -> anyhow::Result<()> {
+pub fn run(case_path: &Path, out: &Path, force: bool) -> anyhow::Result<()> {
     let case = Case::from_file(case_path)?;
+    // Refused (or, with --force, cleared of what a command wrote) before the plate runs.
+    io::claim_output_dir(out, "fluid", &crate::run::case_id(&case), force)?;
     let report = plate::run(&case)?;
-    // What a previous run into the same directory left must not be mistaken for this run's.
-    for stale in [
-        "summary.json",
-        "timeseries.csv",
-        "timeseries.csv.partial",
-        "failure.json",
-    ] {
-        let _ = std::fs::remove_file(out.join(stale));
-    }
     let summary = match &report.outcome {
         Ok(summary) => summary,
         Err(failure) => return Err(write_failure(&report, failure, out)),
@@ -38,7 +31,7 @@ pub fn run(case_path: &Path, out: &Path) -> anyhow::Result<()> {
         serde_json::to_string_pretty(&json)?.as_bytes(),
     )?;
     println!(
-        "{} steps in {:.2} s; mean thrust {:.6e} N, mean lift {:.6e} N -> {}",
+        "{} steps in {:.2} s; mean thrust {:.6e} N/m, mean lift {:.6e} N/m (per unit span of the 2D plate) -> {}",
         summary.steps,
         summary.elapsed_s,
         summary.mean_thrust,

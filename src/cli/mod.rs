@@ -134,6 +134,9 @@ enum Command {
         /// Output directory for timeseries.csv and summary.json.
         #[arg(long)]
         out: PathBuf,
+        /// Replace what a previous command wrote in --out (only files swimfsi wrote).
+        #[arg(long)]
+        force: bool,
     },
 }
 
@@ -190,14 +193,14 @@ pub fn main() -> ExitCode {
             retry_failed,
             quiet,
         }),
-        Command::Fluid { case, out } => fluid::run(&case, &out),
+        Command::Fluid { case, out, force } => fluid::run(&case, &out, force),
         Command::Plot { dir, out } => plot::run(&dir, out),
         Command::Animate(a) => animate::run(&a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            eprintln!("error: {}", error_chain(&e));
             // 130 = 128 + SIGINT, the shell's code for a run stopped by a signal, so scripts can tell an
             // interrupted (resumable) run from a failed one.
             match e.downcast_ref::<crate::run::RunError>() {
@@ -206,4 +209,20 @@ pub fn main() -> ExitCode {
             }
         }
     }
+}
+
+/// The error and its causes joined by ": ", each cause left out when the message before it already says it
+/// (an I/O error is often both a field of the message and its source: said once).
+fn error_chain(e: &anyhow::Error) -> String {
+    let mut text = String::new();
+    for cause in e.chain() {
+        let c = cause.to_string();
+        if !text.contains(&c) {
+            if !text.is_empty() {
+                text.push_str(": ");
+            }
+            text.push_str(&c);
+        }
+    }
+    text
 }

@@ -7,6 +7,19 @@ use std::time::Instant;
 pub fn run(dir: &Path, out: Option<PathBuf>) -> anyhow::Result<()> {
     let started = Instant::now();
     let out = out.unwrap_or_else(|| dir.join("plots"));
+    let fluid = crate::io::read_marker(dir).is_some_and(|m| m.command == "fluid")
+        || std::fs::read_to_string(dir.join("summary.json")).is_ok_and(|t| t.contains("\"mean_thrust\""));
+    anyhow::ensure!(
+        !fluid,
+        "{} is the output of `swimfsi fluid` (a rigid plate: thrust and lift per unit span, N/m), which `plot` \
+         does not draw; its timeseries.csv has a header row naming each column, for any plotting tool",
+        dir.display()
+    );
+    anyhow::ensure!(
+        !out.exists() || out.is_dir(),
+        "--out {}: is a file, not a directory",
+        out.display()
+    );
     let (files, notes) = match viz::detect(dir)? {
         ResultKind::Run => viz::plot_run(dir, &out)?,
         ResultKind::Sweep => (viz::plot_sweep(dir, &out)?, vec![]),

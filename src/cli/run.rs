@@ -7,8 +7,11 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
-pub fn run(case: Option<&Path>, out: PathBuf, force: bool, quiet: bool) -> anyhow::Result<()> {
-    let case = Case::load(case)?;
+pub fn run(case_path: Option<&Path>, out: PathBuf, force: bool, quiet: bool) -> anyhow::Result<()> {
+    let case = Case::load(case_path)?;
+    if let Some(input) = case_path {
+        refuse_overwriting_input(input, &out)?;
+    }
     let options = RunOptions {
         out: out.clone(),
         force,
@@ -66,4 +69,25 @@ fn report(s: &RunSummary, out: &Path) {
         s.coupling_iterations_mean
     );
     println!("wrote {}/timeseries.csv, summary.json, case.toml", out.display());
+}
+
+/// A run writes its effective case to `OUT/case.toml`: refused, even with `--force`, when that is the case
+/// file given as input and not one a run wrote (the user's commented file would be replaced).
+fn refuse_overwriting_input(input: &Path, out: &Path) -> anyhow::Result<()> {
+    let target = out.join("case.toml");
+    let same = match (std::fs::canonicalize(input), std::fs::canonicalize(&target)) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => false,
+    };
+    // The effective case a run wrote (the marker says so) may be run again over itself: that is a restart.
+    let ours = crate::io::read_marker(out).is_some_and(|m| m.command == "run");
+    anyhow::ensure!(
+        !same || ours,
+        "--out {}: the run would write its effective case over your case file {} (a run writes OUT/case.toml); \
+         choose another --out, e.g. --out {}-run",
+        out.display(),
+        input.display(),
+        input.file_stem().map_or("case".into(), |s| s.to_string_lossy())
+    );
+    Ok(())
 }

@@ -1,7 +1,7 @@
 //! `swimfsi sweep SWEEP.toml --out DIR [--jobs N] [--shard I/N]` and `swimfsi sweep --collect DIR`.
 
 use super::progress::PointProgress;
-use crate::sweep::{PointOutcome, Sweep, SweepOptions, collect, run_sweep};
+use crate::sweep::{PointOutcome, Sweep, SweepOptions, collect_points, run_sweep};
 use anyhow::{Context, bail};
 use std::path::{Path, PathBuf};
 
@@ -17,8 +17,9 @@ pub struct Args<'a> {
 
 pub fn run(a: Args<'_>) -> anyhow::Result<()> {
     if let Some(dir) = a.collect {
-        let n = collect(&dir)?;
-        println!("collected {n} points into {}/results.csv", dir.display());
+        let c = collect_points(&dir)?;
+        println!("collected {} points into {}/results.csv", c.rows, dir.display());
+        report_foreign(&dir, c.foreign);
         return Ok(());
     }
     let Some(file) = a.sweep else {
@@ -34,6 +35,13 @@ pub fn run(a: Args<'_>) -> anyhow::Result<()> {
         Some(j) => j,
         None => std::thread::available_parallelism().map_or(1, |n| n.get()),
     };
+    report_duplicates(&sweep);
+    let distinct = sweep.distinct().len();
+    if let Some((i, n)) = shard
+        && sweep.shard(i, n).is_empty()
+    {
+        eprintln!("note: --shard {i}/{n}: no point falls in this shard (the sweep has {distinct} distinct points)");
+    }
     let options = SweepOptions {
         out: out.clone(),
         jobs,
@@ -44,12 +52,12 @@ pub fn run(a: Args<'_>) -> anyhow::Result<()> {
     let outcomes = run_sweep(&sweep, &options).with_context(|| format!("sweep into {}", out.display()))?;
     let count = |f: fn(&PointOutcome) -> bool| outcomes.iter().filter(|(_, o)| f(o)).count();
     let failed = count(|o| matches!(o, PointOutcome::Failed(_)));
+    let ran = count(|o| *o != PointOutcome::Skipped);
     println!(
-        "{} points: {} run, {} already done, {} failed; results in {}/results.csv",
+        "{} points: {ran} run now ({} finished, {failed} failed), {} done before; results in {}/results.csv",
         outcomes.len(),
-        count(|o| *o == PointOutcome::Finished),
+        ran - failed,
         count(|o| *o == PointOutcome::Skipped),
-        failed,
         out.display()
     );
     for (i, o) in &outcomes {
@@ -57,7 +65,54 @@ pub fn run(a: Args<'_>) -> anyhow::Result<()> {
             eprintln!("point {i} failed: {m}");
         }
     }
+    report_foreign(&out, collect_points(&out).map_or(0, |c| c.foreign));
+    // Points that failed before and were not retried count too: the sweep is not complete.
+    let failed_before = outcomes
+        .iter()
+        .filter(|(i, o)| {
+            *o == PointOutcome::Skipped && out.join("points").join(&sweep.points[*i].id).join("error.txt").exists()
+        })
+        .count();
+    if failed + failed_before > 0 {
+        bail!(
+            "{} of the {} points failed ({failed} now, {failed_before} before and not retried); each has its \
+             message in {}/points/<id>/error.txt and status `failed` in results.csv; rerun them with --retry-failed",
+            failed + failed_before,
+            outcomes.len(),
+            out.display()
+        );
+    }
     Ok(())
+}
+
+/// Says which requested points are the same case as an earlier one after snapping (each runs once).
+fn report_duplicates(sweep: &Sweep) {
+    let duplicates = sweep.duplicates();
+    if duplicates.is_empty() {
+        return;
+    }
+    eprintln!(
+        "note: {} of the {} requested points are the same case as an earlier point (equal values, or delays that \
+         snap to the same whole number of steps); each case runs once and has one row in results.csv:",
+        duplicates.len(),
+        sweep.points.len()
+    );
+    for (i, first) in duplicates.iter().take(10) {
+        eprintln!("  point {i} is point {first}");
+    }
+    if duplicates.len() > 10 {
+        eprintln!("  ... and {} more", duplicates.len() - 10);
+    }
+}
+
+fn report_foreign(dir: &Path, foreign: usize) {
+    if foreign > 0 {
+        eprintln!(
+            "note: {foreign} point directories in {}/points are not points of this sweep (an earlier sweep file \
+             run into the same directory); they are left out of results.csv",
+            dir.display()
+        );
+    }
 }
 
 /// `I/N` with 1 <= I <= N.

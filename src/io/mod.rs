@@ -14,6 +14,30 @@ pub enum OutputError {
     /// The directory holds a previous run and overwriting was not asked for.
     #[error("{0} already holds results (found {1}); choose another --out or pass --force to overwrite")]
     Occupied(PathBuf, String),
+    /// The directory holds what another command (or another case) wrote, per its marker ([`MARKER`]).
+    #[error(
+        "{} holds the output of `swimfsi {found}`{}, not of `swimfsi {wanted}`; choose another --out{}",
+        dir.display(),
+        case.as_ref().map(|c| format!(" (case {c})")).unwrap_or_default(),
+        if *forceable { " or pass --force to replace it" } else { "" }
+    )]
+    OtherKind {
+        dir: PathBuf,
+        found: String,
+        case: Option<String>,
+        wanted: &'static str,
+        forceable: bool,
+    },
+    /// A file in the directory was not written by swimfsi and would be overwritten.
+    #[error(
+        "{} is not a file swimfsi wrote (no {MARKER} marker beside it and no results), and `swimfsi {command}` \
+         would overwrite it; move it or choose another --out (swimfsi never overwrites a file it did not write)",
+        path.display()
+    )]
+    NotOurs { path: PathBuf, command: &'static str },
+    /// `--out` names something that is not a directory.
+    #[error("--out {}: is a file, not a directory; give a directory (it is created if missing)", .0.display())]
+    NotADirectory(PathBuf),
     /// An I/O operation failed.
     #[error("cannot write {path}: {source}")]
     Io { path: PathBuf, source: std::io::Error },
@@ -55,7 +79,11 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
-    let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
+    // Unique per writer: the process id and a number no other write of this process takes (two threads
+    // writing the same file, as two points of a sweep once did, never share a temporary file).
+    static WRITES: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    let serial = WRITES.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let tmp = dir.join(format!(".{name}.{}-{serial}.tmp", std::process::id()));
     {
         let mut f = fs::File::create(&tmp).map_err(io_err(&tmp))?;
         f.write_all(bytes).map_err(io_err(&tmp))?;
@@ -64,24 +92,156 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
     fs::rename(&tmp, path).map_err(io_err(path))
 }
 
-/// Prepares a run's output directory: creates it, and refuses one that holds any of `markers` (files a
-/// previous run wrote) unless `force`, in which case those files are removed first.
-pub fn prepare_output_dir(dir: &Path, markers: &[&str], force: bool) -> Result<(), OutputError> {
+/// The marker file every command that writes a directory leaves in it: which command wrote the directory
+/// and for which case (`{"command": "run", "case": "<16 hex digits>"}`, the case's [`crate::checkpoint::case_hash`];
+/// for a sweep the hash of its resolved points). [`claim_output_dir`] reads it before anything is written.
+pub const MARKER: &str = "swimfsi.json";
+
+/// The files and folders a command writes into its output directory: the ones `--force` clears, and the
+/// only ones it clears.
+pub fn owned_files(command: &str) -> &'static [&'static str] {
+    match command {
+        "run" => &[
+            "timeseries.csv",
+            "timeseries.csv.partial",
+            "summary.json",
+            "case.toml",
+            "failure.json",
+            "checkpoints",
+            "snapshots",
+            "snapshots.pvd",
+            "plots",
+        ],
+        "fluid" => &[
+            "timeseries.csv",
+            "timeseries.csv.partial",
+            "summary.json",
+            "failure.json",
+            "plots",
+        ],
+        "sweep" => &["results.csv", "sweep.json", "points", "plots"],
+        _ => &[],
+    }
+}
+
+/// Files that show a directory holds results: a markerless directory holding one of them was written by
+/// a swimfsi from before the marker.
+const RESULT_FILES: [&str; 7] = [
+    "timeseries.csv",
+    "timeseries.csv.partial",
+    "summary.json",
+    "failure.json",
+    "checkpoints",
+    "results.csv",
+    "points",
+];
+
+/// What a directory's marker says.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Marker {
+    /// The command that wrote the directory (`run`, `fluid`, `sweep`).
+    pub command: String,
+    /// The hash of its case (16 hex digits), if it recorded one.
+    pub case: Option<String>,
+}
+
+/// Reads `dir`'s marker, if it has a readable one.
+pub fn read_marker(dir: &Path) -> Option<Marker> {
+    let text = fs::read_to_string(dir.join(MARKER)).ok()?;
+    let v: serde_json::Value = serde_json::from_str(&text).ok()?;
+    Some(Marker {
+        command: v["command"].as_str()?.to_string(),
+        case: v["case"].as_str().map(str::to_string),
+    })
+}
+
+/// Writes `dir`'s marker.
+pub fn write_marker(dir: &Path, command: &str, case: &str) -> Result<(), OutputError> {
+    let json = serde_json::json!({ "command": command, "case": case, "swimfsi": env!("CARGO_PKG_VERSION") });
+    write_atomic(&dir.join(MARKER), json.to_string().as_bytes())
+}
+
+/// Removes `dir/name`, a file or a folder, if it is there.
+fn remove_entry(dir: &Path, name: &str) -> Result<(), OutputError> {
+    let p = dir.join(name);
+    let r = match fs::symlink_metadata(&p) {
+        Err(_) => return Ok(()),
+        Ok(m) if m.is_dir() => fs::remove_dir_all(&p),
+        Ok(_) => fs::remove_file(&p),
+    };
+    r.map_err(io_err(&p))
+}
+
+/// The output-directory contract of a command that writes (`run`, `fluid`): creates `dir` if missing and
+/// refuses it, before anything is written, when
+/// - it is not a directory;
+/// - its marker ([`MARKER`]) names another command or another case (`case`, 16 hex digits), unless
+///   `force`: then what that command and this one own ([`owned_files`]) is cleared;
+/// - it holds results of this command (a previous run), unless `force`: then they are cleared;
+/// - it has no marker but holds results ([`RESULT_FILES`]: a swimfsi from before the marker wrote it),
+///   unless `force`: then what this command owns is cleared;
+/// - a file this command writes is there, with no marker and no results beside it: a user's file (say
+///   the case file itself in `--out .`), never overwritten, not even with `force`.
+///
+/// On success the marker names `command` and `case`. Nothing but the owned files is ever removed.
+pub fn claim_output_dir(dir: &Path, command: &'static str, case: &str, force: bool) -> Result<(), OutputError> {
+    if dir.exists() && !dir.is_dir() {
+        return Err(OutputError::NotADirectory(dir.to_path_buf()));
+    }
     fs::create_dir_all(dir).map_err(io_err(dir))?;
-    for m in markers {
-        let p = dir.join(m);
-        if p.exists() {
-            if !force {
-                return Err(OutputError::Occupied(dir.to_path_buf(), m.to_string()));
-            }
-            if p.is_dir() {
-                fs::remove_dir_all(&p).map_err(io_err(&p))?;
-            } else {
-                fs::remove_file(&p).map_err(io_err(&p))?;
+    let owned = owned_files(command);
+    let present = |names: &[&'static str]| {
+        names
+            .iter()
+            .find(|n| fs::symlink_metadata(dir.join(n)).is_ok())
+            .copied()
+    };
+    match read_marker(dir) {
+        Some(m) if m.command != command || m.case.as_deref().is_some_and(|c| c != case) => {
+            let theirs = owned_files(&m.command);
+            if present(theirs).or(present(owned)).is_some() {
+                if !force {
+                    return Err(OutputError::OtherKind {
+                        dir: dir.to_path_buf(),
+                        found: m.command,
+                        case: m.case,
+                        wanted: command,
+                        forceable: true,
+                    });
+                }
+                for n in theirs.iter().chain(owned) {
+                    remove_entry(dir, n)?;
+                }
             }
         }
+        Some(_) => {
+            if let Some(found) = present(owned) {
+                if !force {
+                    return Err(OutputError::Occupied(dir.to_path_buf(), found.to_string()));
+                }
+                for n in owned {
+                    remove_entry(dir, n)?;
+                }
+            }
+        }
+        None => match present(&RESULT_FILES) {
+            Some(found) if !force => return Err(OutputError::Occupied(dir.to_path_buf(), found.to_string())),
+            Some(_) => {
+                for n in owned {
+                    remove_entry(dir, n)?;
+                }
+            }
+            None => {
+                if let Some(theirs) = present(owned) {
+                    return Err(OutputError::NotOurs {
+                        path: dir.join(theirs),
+                        command,
+                    });
+                }
+            }
+        },
     }
-    Ok(())
+    write_marker(dir, command, case)
 }
 
 /// A CSV file written row by row through a buffer; `finish` flushes and renames it into place, so the final
@@ -229,12 +389,6 @@ mod tests {
         write_atomic(&p, b"two").unwrap();
         assert_eq!(fs::read(&p).unwrap(), b"two");
         assert_eq!(fs::read_dir(&dir).unwrap().count(), 1);
-        assert!(matches!(
-            prepare_output_dir(&dir, &["a.json"], false),
-            Err(OutputError::Occupied(..))
-        ));
-        prepare_output_dir(&dir, &["a.json"], true).unwrap();
-        assert!(!p.exists());
         fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -70,7 +70,17 @@ fn run_preset(
         retry_failed: false,
         progress,
     };
-    run_sweep(&sweep, &options)?;
+    let failed = run_sweep(&sweep, &options)?
+        .iter()
+        .filter(|(_, o)| matches!(o, crate::sweep::PointOutcome::Failed(_)))
+        .count();
+    if failed > 0 {
+        bail!(
+            "{failed} points of the {figure:?} preset failed (status `failed` in {}/results.csv, the message in \
+             each point's error.txt)",
+            out.display()
+        );
+    }
     Ok(sweep)
 }
 

@@ -32,7 +32,9 @@ use std::path::{Path, PathBuf};
 
 mod runner;
 
-pub use runner::{PointOutcome, SweepOptions, SweepProgress, collect, run_or_resume, run_sweep};
+pub use runner::{
+    Collected, PointOutcome, SweepOptions, SweepProgress, collect, collect_points, run_or_resume, run_sweep,
+};
 
 /// Most points a sweep may have (each is a whole run).
 pub const MAX_POINTS: usize = 100_000;
@@ -249,9 +251,51 @@ impl Sweep {
         Ok(Sweep { parameters, points })
     }
 
-    /// The points of shard `index` (1-based) of `count`: every count-th point, disjoint and covering.
+    /// The points of shard `index` (1-based) of `count`: every count-th distinct point ([`Sweep::distinct`]),
+    /// disjoint and covering.
     pub fn shard(&self, index: usize, count: usize) -> Vec<&Point> {
-        self.points.iter().filter(|p| p.index % count == index - 1).collect()
+        self.distinct()
+            .into_iter()
+            .enumerate()
+            .filter(|(k, _)| k % count == index - 1)
+            .map(|(_, p)| p)
+            .collect()
+    }
+
+    /// The resolved points, each once: a point whose effective case (after snapping to whole steps) equals an
+    /// earlier point's is that point, run once and given one row of `results.csv`.
+    pub fn distinct(&self) -> Vec<&Point> {
+        let mut seen = std::collections::HashSet::new();
+        self.points.iter().filter(|p| seen.insert(p.id.as_str())).collect()
+    }
+
+    /// The requested points that are an earlier point after snapping: (index, index of the point it is).
+    pub fn duplicates(&self) -> Vec<(usize, usize)> {
+        let mut first = std::collections::HashMap::new();
+        self.points
+            .iter()
+            .filter_map(|p| match first.entry(p.id.as_str()) {
+                std::collections::hash_map::Entry::Occupied(e) => Some((p.index, *e.get())),
+                std::collections::hash_map::Entry::Vacant(e) => {
+                    e.insert(p.index);
+                    None
+                }
+            })
+            .collect()
+    }
+
+    /// The hash of the sweep's keys and resolved points, in 16 hex digits: the case a sweep directory's
+    /// marker names.
+    pub fn hash(&self) -> String {
+        let mut h = crate::io::FNV_OFFSET;
+        for p in &self.parameters {
+            h = crate::io::fnv1a(h, p.key.as_bytes());
+            h = crate::io::fnv1a(h, b"\n");
+        }
+        for p in self.distinct() {
+            h = crate::io::fnv1a(h, p.id.as_bytes());
+        }
+        format!("{h:016x}")
     }
 }
 
@@ -345,14 +389,11 @@ fn set_key(t: &mut toml::Table, dotted: &str, value: toml::Value) {
     cur.insert(last.to_string(), value);
 }
 
-/// A stable 64-bit FNV-1a hash of the effective case's TOML, as 16 hex digits.
+/// A point's id: a stable 64-bit FNV-1a hash of the effective case's TOML, as 16 hex digits
+/// ([`crate::run::case_id`]; finished points of a sweep are found again by it, so it must not change for an
+/// unchanged case).
 pub fn point_id(case: &Case) -> String {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in case.to_toml_string().bytes() {
-        h ^= b as u64;
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    format!("{h:016x}")
+    crate::run::case_id(case)
 }
 
 #[cfg(test)]

@@ -82,11 +82,18 @@ const RESULT_FIELDS: [&str; 14] = [
     "cpu_time_s",
 ];
 
-/// Runs the missing points of `sweep` (or of its shard) and rebuilds `results.csv`.
+/// Runs the missing points of `sweep` (or of its shard) and rebuilds `results.csv`. Returns the outcome of
+/// each distinct point of the shard ([`Sweep::distinct`]; a duplicate after snapping runs once, under the
+/// first index that names it).
+///
+/// The directory is claimed first ([`claim_sweep_dir`]); `DIR/sweep.json` then lists this sweep's keys and
+/// resolved points, and `results.csv` holds those points only (a point directory of another sweep is left
+/// out, and counted by [`collect_points`]).
 pub fn run_sweep(sweep: &Sweep, options: &SweepOptions) -> Result<Vec<(usize, PointOutcome)>, OutputError> {
+    claim_sweep_dir(&options.out, sweep)?;
     let points: Vec<&Point> = match options.shard {
         Some((i, n)) => sweep.shard(i, n),
-        None => sweep.points.iter().collect(),
+        None => sweep.distinct(),
     };
     let keys: Vec<String> = sweep.parameters.iter().map(|p| p.key.clone()).collect();
     let todo: Vec<&Point> = points
@@ -124,6 +131,56 @@ pub fn run_sweep(sweep: &Sweep, options: &SweepOptions) -> Result<Vec<(usize, Po
     collect(&options.out)?;
     Ok(all)
 }
+
+/// Files of a run directory: a markerless directory holding one is a run's, not a sweep's.
+const RUN_RESULT_FILES: [&str; 4] = [
+    "timeseries.csv",
+    "timeseries.csv.partial",
+    "summary.json",
+    "failure.json",
+];
+
+/// The sweep directory contract: `dir` must be a directory (created if missing) that holds a sweep or
+/// nothing of swimfsi's; one marked by another command, or holding a run's results, is refused (a sweep
+/// never clears anything). A directory of an earlier sweep is taken over: its finished points are reused
+/// where this sweep has them, and its other points are left out of `results.csv`. Writes the marker and
+/// `DIR/sweep.json` (the keys and the resolved points: index, id, values).
+fn claim_sweep_dir(dir: &Path, sweep: &Sweep) -> Result<(), OutputError> {
+    if dir.exists() && !dir.is_dir() {
+        return Err(OutputError::NotADirectory(dir.to_path_buf()));
+    }
+    let marker = io::read_marker(dir);
+    let other = match &marker {
+        Some(m) if m.command != "sweep" => Some((m.command.clone(), m.case.clone())),
+        None if RUN_RESULT_FILES.iter().any(|f| dir.join(f).exists()) && !dir.join("points").is_dir() => {
+            Some(("run".to_string(), None))
+        }
+        _ => None,
+    };
+    if let Some((found, case)) = other {
+        return Err(OutputError::OtherKind {
+            dir: dir.to_path_buf(),
+            found,
+            case,
+            wanted: "sweep",
+            forceable: false,
+        });
+    }
+    let points = dir.join("points");
+    std::fs::create_dir_all(&points).map_err(|source| OutputError::Io { path: points, source })?;
+    let list: Vec<serde_json::Value> = sweep
+        .distinct()
+        .iter()
+        .map(|p| serde_json::json!({ "index": p.index, "id": p.id, "values": p.values }))
+        .collect();
+    let keys: Vec<&str> = sweep.parameters.iter().map(|p| p.key.as_str()).collect();
+    let json = serde_json::json!({ "keys": keys, "points": list });
+    io::write_atomic(&dir.join(SWEEP_FILE), json.to_string().as_bytes())?;
+    io::write_marker(dir, "sweep", &sweep.hash())
+}
+
+/// The list of a sweep directory's resolved points.
+const SWEEP_FILE: &str = "sweep.json";
 
 fn point_dir(out: &Path, p: &Point) -> PathBuf {
     out.join("points").join(&p.id)
@@ -170,54 +227,114 @@ pub fn run_or_resume(case: &Case, dir: &Path) -> Result<RunSummary, RunError> {
     }
 }
 
-/// Rebuilds `DIR/results.csv` from every point directory under `DIR/points` (e.g. after shards ran on
-/// several machines into one shared directory). Returns the number of rows.
+/// Rebuilds `DIR/results.csv` (e.g. after shards ran on several machines into one shared directory);
+/// returns the number of rows. See [`collect_points`].
 pub fn collect(out: &Path) -> Result<usize, OutputError> {
+    collect_points(out).map(|c| c.rows)
+}
+
+/// What [`collect_points`] found.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Collected {
+    /// Rows written to `results.csv`: one per resolved point of the sweep.
+    pub rows: usize,
+    /// Point directories under `DIR/points` that are not points of the sweep in `DIR/sweep.json` (another
+    /// sweep's, run into the same directory): left out of `results.csv`.
+    pub foreign: usize,
+}
+
+/// Rebuilds `DIR/results.csv`, one row per resolved point of the sweep `DIR/sweep.json` lists (status
+/// `finished`, `failed` or `missing`), from the point directories under `DIR/points`; in a directory from
+/// before `sweep.json`, one row per point directory.
+pub fn collect_points(out: &Path) -> Result<Collected, OutputError> {
     let points = out.join("points");
-    let mut rows: Vec<(u64, serde_json::Value, Option<serde_json::Value>, Option<String>)> = Vec::new();
-    let entries = match std::fs::read_dir(&points) {
-        Ok(e) => e,
-        Err(source) => return Err(OutputError::Io { path: points, source }),
-    };
-    for entry in entries.flatten() {
-        let d = entry.path();
-        let Some(meta) = read_json(&d.join("point.json")) else {
-            continue;
+    if !points.is_dir() {
+        let holds = if out.join("timeseries.csv").exists() || out.join("summary.json").exists() {
+            "it holds a run's results"
+        } else if out.is_dir() {
+            "it has no points/ folder"
+        } else {
+            "it does not exist"
         };
-        let index = meta["index"].as_u64().unwrap_or(u64::MAX);
-        let summary = read_json(&d.join("summary.json"));
-        let error = std::fs::read_to_string(d.join("error.txt")).ok();
-        rows.push((index, meta, summary, error));
+        return Err(OutputError::Inconsistent {
+            path: out.to_path_buf(),
+            what: format!("not a sweep directory ({holds}); --collect takes the --out directory of a sweep"),
+        });
     }
-    rows.sort_by_key(|r| r.0);
-    let mut text = String::new();
-    if let Some((_, meta, _, _)) = rows.first() {
-        let keys: Vec<String> = meta["keys"]
-            .as_array()
+    // (index, id, values) of every point to list.
+    let mut listed: Vec<(u64, String, Vec<f64>)> = Vec::new();
+    let mut keys: Vec<String> = Vec::new();
+    let dirs: Vec<String> = std::fs::read_dir(&points)
+        .map_err(|source| OutputError::Io {
+            path: points.clone(),
+            source,
+        })?
+        .flatten()
+        .filter(|e| e.path().join("point.json").is_file())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    let numbers = |v: &serde_json::Value| -> Vec<f64> {
+        v.as_array()
+            .into_iter()
+            .flatten()
+            .map(|x| x.as_f64().unwrap_or(f64::NAN))
+            .collect()
+    };
+    let strings = |v: &serde_json::Value| -> Vec<String> {
+        v.as_array()
             .into_iter()
             .flatten()
             .filter_map(|k| k.as_str().map(str::to_string))
-            .collect();
-        text.push_str("index,id,");
-        for k in &keys {
-            text.push_str(k);
-            text.push(',');
+            .collect()
+    };
+    let mut foreign = 0;
+    match read_json(&out.join(SWEEP_FILE)) {
+        Some(list) => {
+            keys = strings(&list["keys"]);
+            for p in list["points"].as_array().into_iter().flatten() {
+                let id = p["id"].as_str().unwrap_or("").to_string();
+                listed.push((p["index"].as_u64().unwrap_or(u64::MAX), id, numbers(&p["values"])));
+            }
+            let ids: std::collections::HashSet<&str> = listed.iter().map(|(_, id, _)| id.as_str()).collect();
+            foreign = dirs.iter().filter(|d| !ids.contains(d.as_str())).count();
         }
-        text.push_str("status,");
-        text.push_str(&RESULT_FIELDS.join(","));
-        text.push('\n');
+        None => {
+            for d in &dirs {
+                let Some(meta) = read_json(&points.join(d).join("point.json")) else {
+                    continue;
+                };
+                if keys.is_empty() {
+                    keys = strings(&meta["keys"]);
+                }
+                listed.push((
+                    meta["index"].as_u64().unwrap_or(u64::MAX),
+                    d.clone(),
+                    numbers(&meta["values"]),
+                ));
+            }
+        }
     }
-    for (index, meta, summary, error) in &rows {
-        text.push_str(&format!("{index},{},", meta["id"].as_str().unwrap_or("")));
-        for v in meta["values"].as_array().into_iter().flatten() {
-            text.push_str(&format!("{},", v.as_f64().unwrap_or(f64::NAN)));
+    listed.sort_by_key(|r| r.0);
+    let mut text = String::from("index,id,");
+    for k in &keys {
+        text.push_str(k);
+        text.push(',');
+    }
+    text.push_str("status,");
+    text.push_str(&RESULT_FIELDS.join(","));
+    text.push('\n');
+    for (index, id, values) in &listed {
+        let d = points.join(id);
+        let summary = read_json(&d.join("summary.json"));
+        let failed = d.join("error.txt").exists();
+        text.push_str(&format!("{index},{id},"));
+        for v in values {
+            text.push_str(&format!("{v},"));
         }
-        let status = if summary.is_some() {
-            "finished"
-        } else if error.is_some() {
-            "failed"
-        } else {
-            "missing"
+        let status = match (&summary, failed) {
+            (Some(_), _) => "finished",
+            (None, true) => "failed",
+            (None, false) => "missing",
         };
         text.push_str(status);
         for f in RESULT_FIELDS {
@@ -231,7 +348,10 @@ pub fn collect(out: &Path) -> Result<usize, OutputError> {
         text.push('\n');
     }
     io::write_atomic(&out.join("results.csv"), text.as_bytes())?;
-    Ok(rows.len())
+    Ok(Collected {
+        rows: listed.len(),
+        foreign,
+    })
 }
 
 fn read_json(path: &Path) -> Option<serde_json::Value> {

@@ -1,0 +1,272 @@
+//! Nothing lost, nothing misleading (issue 21): the output-directory contract (a marker naming the command
+//! and the case; another command's or another case's directory refused without `--force`; `--force` clearing
+//! what swimfsi wrote and only that; a user's input never overwritten), sweeps that cannot mix (duplicates
+//! after snapping run once, another sweep's points left out of `results.csv`, a failed point a non-zero
+//! exit), and point ids that do not change.
+//!
+//! Each test reproduces a failure of the released binary of commit 0bf8d3f. The binary-level tests run
+//! `$SWIMFSI_EXE` when it is set, so that they can be shown to fail on an older binary:
+//! `SWIMFSI_EXE=/path/to/old/swimfsi cargo test --release --test noloss`.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn exe() -> PathBuf {
+    std::env::var_os("SWIMFSI_EXE").map_or_else(|| PathBuf::from(env!("CARGO_BIN_EXE_swimfsi")), PathBuf::from)
+}
+
+fn scratch(name: &str) -> PathBuf {
+    common::scratch::scratch_dir("noloss", name)
+}
+
+/// Runs swimfsi with `args` in `dir`.
+fn swimfsi(dir: &Path, args: &[&str]) -> Output {
+    Command::new(exe()).current_dir(dir).args(args).output().unwrap()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+/// A short travelling-wave run on a coarse body: 80 steps, a 40-step window.
+const SHORT_RUN: &str = "# my commented case\n[structure]\nelements = 6\n[actuation]\nkind = \"wave\"\n\
+                         [numerics]\nduration = 0.1\n[analysis]\nwindow_steps = 40\n";
+
+/// The rigid plate of `swimfsi fluid`, 20 steps.
+const PLATE: &str = "[fluid]\nstream_velocity = [1.0, 0.0]\n[plate]\nmotion = \"heave\"\npanels = 10\n\
+                     amplitude = 0.01\nfrequency = 1.0\ndt = 0.01\nsteps = 20\n";
+
+fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+#[test]
+fn fluid_refuses_a_swimmer_run_directory() {
+    let d = scratch("fluid-into-run");
+    write(&d, "case.toml", SHORT_RUN);
+    write(&d, "plate.toml", PLATE);
+    let o = swimfsi(&d, &["run", "case.toml", "--out", "r", "--quiet"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let series = std::fs::read(d.join("r/timeseries.csv")).unwrap();
+    let o = swimfsi(&d, &["fluid", "plate.toml", "--out", "r"]);
+    assert!(!o.status.success(), "fluid wrote into a run directory");
+    assert!(stderr(&o).contains("swimfsi run"), "{}", stderr(&o));
+    assert_eq!(std::fs::read(d.join("r/timeseries.csv")).unwrap(), series);
+    // With --force the run's files go, the swimmer's case.toml with them (plot no longer mistakes the
+    // directory for a run), and the user's files stay.
+    write(&d.join("r"), "notes.txt", "mine");
+    let o = swimfsi(&d, &["fluid", "plate.toml", "--out", "r", "--force"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(!d.join("r/case.toml").exists());
+    assert!(d.join("r/notes.txt").exists());
+    assert!(stdout(&o).contains("N/m"), "{}", stdout(&o));
+    let o = swimfsi(&d, &["plot", "r"]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("output of `swimfsi fluid`"), "{}", stderr(&o));
+}
+
+#[test]
+fn run_never_overwrites_its_input_case_file() {
+    let d = scratch("input-case");
+    write(&d, "case.toml", SHORT_RUN);
+    for force in [false, true] {
+        let mut args = vec!["run", "case.toml", "--out", ".", "--quiet"];
+        if force {
+            args.push("--force");
+        }
+        let o = swimfsi(&d, &args);
+        assert!(!o.status.success(), "force = {force}: the run wrote over its input");
+        assert!(stderr(&o).contains("your case file"), "{}", stderr(&o));
+        assert_eq!(std::fs::read_to_string(d.join("case.toml")).unwrap(), SHORT_RUN);
+    }
+}
+
+#[test]
+fn force_clears_a_previous_runs_plots() {
+    let d = scratch("force-plots");
+    write(&d, "case.toml", SHORT_RUN);
+    assert!(
+        swimfsi(&d, &["run", "case.toml", "--out", "r", "--quiet"])
+            .status
+            .success()
+    );
+    std::fs::create_dir_all(d.join("r/plots")).unwrap();
+    write(&d.join("r/plots"), "velocity.png", "old picture");
+    let o = swimfsi(&d, &["run", "case.toml", "--out", "r", "--quiet", "--force"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        !d.join("r/plots").exists(),
+        "an old plots/ folder stayed beside the new results"
+    );
+}
+
+#[test]
+fn out_on_a_regular_file_says_so() {
+    let d = scratch("out-file");
+    write(&d, "case.toml", SHORT_RUN);
+    write(&d, "afile", "x");
+    let o = swimfsi(&d, &["run", "case.toml", "--out", "afile", "--quiet"]);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("--out afile: is a file, not a directory"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+/// A sweep of the short run over `key` with `values`.
+fn sweep_text(key: &str, values: &str, extra: &str) -> String {
+    format!(
+        "[sweep]\n[[sweep.parameter]]\nkey = \"{key}\"\nvalues = {values}\n[case]\nstructure.elements = 6\n\
+         numerics.duration = 0.1\nanalysis.window_steps = 40\n{extra}"
+    )
+}
+
+fn results_rows(out: &Path) -> Vec<String> {
+    let text = std::fs::read_to_string(out.join("results.csv")).unwrap();
+    text.lines().skip(1).map(str::to_string).collect()
+}
+
+#[test]
+fn a_reused_sweep_directory_lists_only_the_current_sweeps_points() {
+    let d = scratch("reused-sweep");
+    let wave = "actuation.kind = \"wave\"\n";
+    write(
+        &d,
+        "a.toml",
+        &sweep_text("actuation.wave.frequency", "[0.8, 1.1]", wave),
+    );
+    write(
+        &d,
+        "b.toml",
+        &sweep_text("actuation.wave.frequency", "[1.1, 1.6, 2.0]", wave),
+    );
+    assert!(
+        swimfsi(&d, &["sweep", "a.toml", "--out", "s", "--quiet"])
+            .status
+            .success()
+    );
+    let o = swimfsi(&d, &["sweep", "b.toml", "--out", "s", "--quiet"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let rows = results_rows(&d.join("s"));
+    assert_eq!(rows.len(), 3, "{rows:?}");
+    let indices: Vec<&str> = rows.iter().map(|r| r.split(',').next().unwrap()).collect();
+    assert_eq!(indices, ["0", "1", "2"]);
+    assert!(stderr(&o).contains("1 point directories"), "{}", stderr(&o));
+    // The shared point (1.1 Hz) was not run again.
+    assert!(stdout(&o).contains("2 run now"), "{}", stdout(&o));
+}
+
+#[test]
+fn duplicate_and_snapped_sweep_values_run_once_with_one_row() {
+    let d = scratch("duplicates");
+    // 0.4995 and 0.499 T1 snap to the same whole number of steps (373); 0.6 twice is a plain duplicate.
+    write(
+        &d,
+        "s.toml",
+        &sweep_text("actuation.feedback.delay_over_t1", "[0.4995, 0.499, 0.6, 0.6]", ""),
+    );
+    let o = swimfsi(&d, &["sweep", "s.toml", "--out", "s", "--quiet", "--jobs", "2"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let rows = results_rows(&d.join("s"));
+    assert_eq!(rows.len(), 2, "{rows:?}");
+    assert!(rows.iter().all(|r| r.contains(",finished,")), "{rows:?}");
+    let e = stderr(&o);
+    assert!(
+        e.contains("point 1 is point 0") && e.contains("point 3 is point 2"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_sweep_with_a_failed_point_exits_non_zero_and_a_retry_counts_what_it_reran() {
+    let d = scratch("failed-point");
+    // A stretch limit of 1e-15 stops the run at its first step.
+    let wave = "actuation.kind = \"wave\"\n";
+    write(&d, "s.toml", &sweep_text("health.max_stretch", "[0.5, 1e-15]", wave));
+    let o = swimfsi(&d, &["sweep", "s.toml", "--out", "s", "--quiet"]);
+    assert!(!o.status.success(), "a sweep with a failed point exited 0");
+    assert!(stderr(&o).contains("1 of the 2 points failed"), "{}", stderr(&o));
+    let o = swimfsi(&d, &["sweep", "s.toml", "--out", "s", "--quiet", "--retry-failed"]);
+    assert!(!o.status.success());
+    assert!(
+        stdout(&o).contains("1 run now (0 finished, 1 failed)"),
+        "{}",
+        stdout(&o)
+    );
+}
+
+#[test]
+fn sweep_messages_name_the_real_problem() {
+    let d = scratch("sweep-messages");
+    let wave = "actuation.kind = \"wave\"\n";
+    write(
+        &d,
+        "s.toml",
+        &sweep_text("actuation.wave.frequency", "[0.8, 1.1, 1.6, 2.0]", wave),
+    );
+    let o = swimfsi(&d, &["sweep", "s.toml", "--out", "s", "--quiet", "--shard", "5/5"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("no point falls in this shard"), "{}", stderr(&o));
+    write(&d, "case.toml", SHORT_RUN);
+    assert!(
+        swimfsi(&d, &["run", "case.toml", "--out", "r", "--quiet"])
+            .status
+            .success()
+    );
+    let o = swimfsi(&d, &["sweep", "--collect", "r"]);
+    assert!(
+        stderr(&o).contains("not a sweep directory (it holds a run's results)"),
+        "{}",
+        stderr(&o)
+    );
+    let o = swimfsi(&d, &["sweep", "s.toml", "--out", "r", "--quiet"]);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("holds the output of `swimfsi run`"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+#[test]
+fn concurrent_atomic_writes_of_one_file_all_succeed() {
+    let d = scratch("atomic-threads");
+    let path = d.join("point.json");
+    std::thread::scope(|s| {
+        for t in 0..8 {
+            let path = &path;
+            s.spawn(move || {
+                for k in 0..50 {
+                    swimfsi::io::write_atomic(path, format!("{t} {k}").as_bytes()).unwrap();
+                }
+            });
+        }
+    });
+    assert_eq!(std::fs::read_dir(&d).unwrap().count(), 1, "a temporary file was left");
+}
+
+/// The default case's sweep point id, recorded with the binary of commit 0bf8d3f (a one-point sweep of
+/// `structure.damping = [0.005]`, the default value, made `points/e62bc17929210e08`). A sweep finds its
+/// finished points again by these ids (the fig6a sweep running from that binary resumes with later ones),
+/// so a change of the effective case's TOML, such as a new key serialised at its default, fails here.
+#[test]
+fn the_default_cases_point_id_is_the_recorded_one() {
+    assert_eq!(swimfsi::sweep::point_id(&swimfsi::Case::default()), "e62bc17929210e08");
+}
+
+/// Point 0 of the full Fig. 6a preset, as the sweep of commit 0bf8d3f named its directory.
+#[test]
+fn the_fig6a_presets_first_point_id_is_the_recorded_one() {
+    let text = include_str!("../src/reproduce/presets/fig6a.toml");
+    let sweep = swimfsi::sweep::Sweep::from_toml_str(text, "fig6a", None).unwrap();
+    assert_eq!(sweep.points[0].id, "03e440f86661a21e");
+}
