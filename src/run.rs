@@ -30,7 +30,9 @@
 //! and `phase_wall_time` (of the last segment). The checkpoints are deleted when the run finishes.
 
 use crate::Case;
-use crate::analysis::{HeaveResponse, WindowSummary, at_rest, heave_response, summarise_window, windows_agree};
+use crate::analysis::{
+    HeaveResponse, MIN_PERIODS, WindowSummary, at_rest, heave_response, summarise_window, windows_agree,
+};
 use crate::checkpoint::{self, CheckpointError};
 use crate::config::StopRule;
 use crate::cost::{StepCost, run_cpu_time};
@@ -94,6 +96,9 @@ pub enum RunError {
     /// The simulation could not be set up.
     #[error(transparent)]
     Setup(SimError),
+    /// The time step does not resolve the body's modes ([`resolution_warnings`]); nothing was written.
+    #[error("{0}")]
+    UnderResolved(String),
 }
 
 /// How to run.
@@ -131,8 +136,16 @@ pub struct RunSummary {
     pub mean_velocity: f64,
     /// V-bar of the window's first and second halves (m/s).
     pub mean_velocity_halves: [f64; 2],
-    /// Whether the window is quasi-steady: its two halves' V-bar agree within 5% of V-bar (or 1e-4 m/s).
+    /// Whether the window is quasi-steady: it holds at least [`MIN_PERIODS`] periods of the tail's dominant
+    /// frequency, and its two halves' V-bar agree within [`HALVES_TOLERANCE`] of the RMS of V_par over the
+    /// window (the velocity's own scale). False for a window too short to judge.
     pub quasi_steady: bool,
+    /// Periods of the dominant frequency the analysis window holds (f times the window's duration).
+    pub window_periods: f64,
+    /// Why the figures above may not be results: a time step that does not resolve the modes the run can
+    /// excite (run anyway with `numerics.allow_under_resolved`), a window too short to judge. Empty when
+    /// nothing is known to be wrong.
+    pub warnings: Vec<String>,
     /// Dominant frequency of the tail's lateral motion over the window (Hz).
     pub frequency_hz: f64,
     /// 1 / frequency_hz (s).
@@ -211,6 +224,10 @@ pub fn case_id(case: &Case) -> String {
 
 /// [`run_case`] under outside control (a stop flag).
 pub fn run_case_with(case: &Case, options: &RunOptions, control: &RunControl) -> Result<RunSummary, RunError> {
+    let under_resolved = resolution_warnings(case);
+    if !under_resolved.is_empty() && !case.numerics.allow_under_resolved {
+        return Err(RunError::UnderResolved(under_resolved.join("\n")));
+    }
     let out = &options.out;
     io::claim_output_dir(out, "run", &case_id(case), options.force)?;
     io::write_atomic(&out.join("case.toml"), case.to_toml_string().as_bytes())?;
@@ -438,11 +455,24 @@ fn drive(
             )
         });
     let t1 = 1.0 / case.analysis.first_natural_frequency;
-    let steady_tol = (0.05 * w.mean_velocity.abs()).max(1e-4);
+    let window_periods = w.frequency_hz * window as f64 * case.numerics.dt;
+    let mut warnings = resolution_warnings(case);
+    if window_periods < MIN_PERIODS {
+        warnings.push(format!(
+            "the analysis window (analysis.window_steps = {window} steps, {} s) holds {} periods of the dominant \
+             frequency {} Hz, fewer than {MIN_PERIODS}: V-bar, f and the amplitude are not those of a steady beat, \
+             and quasi_steady is false; lengthen analysis.window_steps (and numerics.duration)",
+            fmt_short(window as f64 * case.numerics.dt),
+            fmt_short(window_periods),
+            fmt_short(w.frequency_hz)
+        ));
+    }
     let summary = RunSummary {
         mean_velocity: w.mean_velocity,
         mean_velocity_halves: w.mean_velocity_halves,
-        quasi_steady: (w.mean_velocity_halves[0] - w.mean_velocity_halves[1]).abs() <= steady_tol,
+        quasi_steady: halves_agree(&last_window(&h.v_par), w.mean_velocity_halves) && window_periods >= MIN_PERIODS,
+        window_periods,
+        warnings,
         frequency_hz: w.frequency_hz,
         period_s: w.period_s,
         period_over_t1: w.period_s / t1,
@@ -472,6 +502,85 @@ fn drive(
     // A finished run needs no checkpoints; a resume of it is refused by summary.json.
     let _ = std::fs::remove_dir_all(checkpoint::dir_of(out));
     Ok(summary)
+}
+
+/// Fewest time steps per period of the highest mode a run can excite ([`resolution_warnings`]): the
+/// trapezoidal rule's period error, (omega dt)^2 / 12, is 0.8% there and grows as dt^2.
+pub const MIN_STEPS_PER_PERIOD: f64 = 20.0;
+
+/// Largest difference of the analysis window's halves' V-bar, relative to the RMS of V_par over the window,
+/// for `quasi_steady` (dimensionless).
+pub const HALVES_TOLERANCE: f64 = 0.05;
+
+/// Most elements of the body on which [`resolution_warnings`] computes the modes: its first three converge
+/// at order 2 in the element size, within 1% at 40 elements, and a 2000-element modal analysis is not cheap.
+const RESOLUTION_ELEMENTS: usize = 40;
+
+/// Whether the two halves of a window of V_par (m/s) with V-bar `halves` agree relative to the velocity's
+/// own scale, its RMS over the window: V-bar itself for a swimmer, the oscillation for a body that beats in
+/// place. A window without motion (RMS 0) is not judged steady.
+fn halves_agree(v_par: &[f64], halves: [f64; 2]) -> bool {
+    let rms = (v_par.iter().map(|v| v * v).sum::<f64>() / v_par.len().max(1) as f64).sqrt();
+    rms > 0.0 && (halves[0] - halves[1]).abs() <= HALVES_TOLERANCE * rms
+}
+
+/// The highest frequency (Hz) a run of `case` can excite, and what it is: the forcing frequency of a
+/// travelling wave or a heave; for the feedback swimmer and the passive body the third fluid-loaded bending
+/// mode of the body (free-free), since the delayed feedback destabilises the first three modes over the
+/// delays of the paper's Fig. 6 and 7 (`docs/reproduction.md`).
+fn highest_excited(case: &Case) -> Option<(f64, String)> {
+    use crate::config::ActuationKind;
+    let a = &case.actuation;
+    match a.kind {
+        ActuationKind::Wave => Some((a.wave.frequency, "actuation.wave.frequency".to_string())),
+        ActuationKind::Heave => Some((a.heave.frequency, "actuation.heave.frequency".to_string())),
+        ActuationKind::Feedback | ActuationKind::None => {
+            let mut coarse = case.clone();
+            coarse.structure.elements = coarse.structure.elements.min(RESOLUTION_ELEMENTS);
+            let f = crate::coupling::fluid_loaded_frequencies(&coarse).ok()?;
+            let (k, f) = f.iter().take(3).enumerate().last()?;
+            let kind = if a.kind == ActuationKind::Feedback { "feedback" } else { "passive" };
+            Some((*f, format!("fluid-loaded bending mode {} of the body, the highest a {kind} run can excite", k + 1)))
+        }
+    }
+}
+
+/// What makes a run of `case` not resolve its own dynamics, before it starts: `numerics.dt` giving fewer
+/// than [`MIN_STEPS_PER_PERIOD`] steps per period of the highest frequency the run can excite. A run with
+/// such a warning is refused unless `numerics.allow_under_resolved`; then the warnings go into
+/// `summary.json`.
+pub fn resolution_warnings(case: &Case) -> Vec<String> {
+    let dt = case.numerics.dt;
+    let Some((f, what)) = highest_excited(case).filter(|(f, _)| f.is_finite() && *f > 0.0) else {
+        return Vec::new();
+    };
+    let steps = 1.0 / (f * dt);
+    if steps >= MIN_STEPS_PER_PERIOD {
+        return Vec::new();
+    }
+    vec![format!(
+        "numerics.dt = {} s: {} steps per period of {} Hz ({what}), fewer than {MIN_STEPS_PER_PERIOD}, so the \
+         run does not resolve its own beat; use numerics.dt <= {} s, or set numerics.allow_under_resolved = true \
+         to run anyway (summary.json then lists this warning)",
+        fmt_short(dt),
+        fmt_short(steps),
+        fmt_short(f),
+        fmt_short(1.0 / (MIN_STEPS_PER_PERIOD * f))
+    )]
+}
+
+/// A number in at most 4 significant digits, for messages.
+fn fmt_short(x: f64) -> String {
+    if x == 0.0 || !x.is_finite() {
+        return x.to_string();
+    }
+    let digits = (3 - x.abs().log10().floor() as i32).max(0) as usize;
+    let s = format!("{x:.digits$}");
+    if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s
+    }
 }
 
 /// `before` (s, the CPU time of earlier segments) plus the run's CPU time since the reading `started` (s);

@@ -618,6 +618,8 @@ fn driver_writes_timeseries_and_summary() {
             .arg(&case)
             .arg("--out")
             .arg(&out)
+            // Each case replaces the previous one's output (issue 21: only with --force).
+            .arg("--force")
             .output()
             .unwrap()
     };

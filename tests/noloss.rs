@@ -270,3 +270,108 @@ fn the_fig6a_presets_first_point_id_is_the_recorded_one() {
     let sweep = swimfsi::sweep::Sweep::from_toml_str(text, "fig6a", None).unwrap();
     assert_eq!(sweep.points[0].id, "03e440f86661a21e");
 }
+
+/// A sweep with duplicate and snapped values killed (SIGKILL) part way, twice, then run to the end:
+/// results.csv has exactly one row per resolved point, each finished.
+#[test]
+fn a_killed_sweep_with_duplicates_ends_with_one_row_per_resolved_point() {
+    let d = scratch("kill-duplicates");
+    let values = "[0.4995, 0.499, 0.6, 0.6, 0.7, 0.4995, 0.8]";
+    let extra = "numerics.duration = 0.5\n";
+    let text = sweep_text("actuation.feedback.delay_over_t1", values, "").replace("numerics.duration = 0.1\n", extra);
+    write(&d, "s.toml", &text);
+    let resolved = swimfsi::sweep::Sweep::from_file(&d.join("s.toml")).unwrap().distinct().len();
+    assert_eq!(resolved, 4);
+    for wait_ms in [150, 400] {
+        let mut child = Command::new(exe())
+            .current_dir(&d)
+            .args(["sweep", "s.toml", "--out", "s", "--quiet", "--jobs", "2"])
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(std::time::Duration::from_millis(wait_ms));
+        let _ = child.kill();
+        let _ = child.wait();
+    }
+    let o = swimfsi(&d, &["sweep", "s.toml", "--out", "s", "--quiet", "--jobs", "2"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let rows = results_rows(&d.join("s"));
+    assert_eq!(rows.len(), resolved, "{rows:?}");
+    let ids: std::collections::HashSet<&str> = rows.iter().map(|r| r.split(',').nth(1).unwrap()).collect();
+    assert_eq!(ids.len(), resolved);
+    assert!(rows.iter().all(|r| r.contains(",finished,")), "{rows:?}");
+}
+
+#[test]
+fn messages_name_the_key_and_a_readable_value() {
+    let d = scratch("messages");
+    let check = |text: &str| {
+        let p = write(&d, "m.toml", text);
+        let o = swimfsi(&d, &["check", p.to_str().unwrap()]);
+        assert!(!o.status.success(), "{text} was accepted");
+        stderr(&o)
+    };
+    let e = check("[numerics]\ndt = inf\n");
+    assert!(e.contains("numerics.dt = inf: must be a finite number > 0"), "{e}");
+    assert!(!e.contains("NaN"), "{e}");
+    let e = check("[numerics]\ndt = 1e-300\n");
+    assert!(e.contains("numerics.dt = 1e-300"), "{e}");
+    assert!(!e.contains("dt = 0 "), "{e}");
+    let e = check("[numerics]\nduration = 1e300\n");
+    assert!(e.contains("numerics.duration = 1e300"), "{e}");
+    let e = check("[numerics]\nduration = 2.0006\n[analysis]\nwindow_steps = 64\n");
+    assert!(e.contains("numerics.duration = 2.0006: must be a whole number of time steps"), "{e}");
+    let o = swimfsi(&d, &["check", "missing.toml"]);
+    let e = stderr(&o);
+    assert_eq!(e.matches("os error 2").count(), 1, "{e}");
+    write(&d, "nobase.toml", "[sweep]\nbase = \"gone.toml\"\n[[sweep.parameter]]\nkey = \"structure.damping\"\nvalues = [0.01]\n");
+    let e = stderr(&swimfsi(&d, &["sweep", "nobase.toml", "--out", "x"]));
+    assert!(e.contains("sweep.base = \"gone.toml\": cannot read the base case"), "{e}");
+    write(&d, "noparam.toml", "[case]\nnumerics.duration = 1.0\n");
+    let e = stderr(&swimfsi(&d, &["sweep", "noparam.toml", "--out", "x"]));
+    assert!(e.contains("no [sweep] table"), "{e}");
+    // A huge file is refused by its size, before it is read.
+    let big = d.join("big.toml");
+    let f = std::fs::File::create(&big).unwrap();
+    f.set_len(50 << 20).unwrap();
+    let started = std::time::Instant::now();
+    let e = stderr(&swimfsi(&d, &["check", "big.toml"]));
+    assert!(e.contains("more than the 4194304 (4 MiB) a case file may have"), "{e}");
+    assert!(started.elapsed().as_secs_f64() < 2.0);
+}
+
+#[test]
+fn an_under_resolved_dt_is_refused_unless_allowed_and_then_marked() {
+    let d = scratch("under-resolved");
+    // The default swimmer at dt = 0.05 s: 3 steps per period of its third mode (6.8 Hz).
+    let text = "[structure]\nelements = 6\n[numerics]\ndt = 0.05\nduration = 1.0\n[actuation.feedback]\ndelay = 0.6\n\
+                [analysis]\nwindow_steps = 20\n";
+    write(&d, "c.toml", text);
+    let o = swimfsi(&d, &["run", "c.toml", "--out", "r", "--quiet"]);
+    assert!(!o.status.success(), "an under-resolved dt ran");
+    assert!(stderr(&o).contains("numerics.dt = 0.05 s:"), "{}", stderr(&o));
+    assert!(!d.join("r/timeseries.csv.partial").exists() && !d.join("r/timeseries.csv").exists());
+    let allowed = text.replace("duration = 1.0\n", "duration = 1.0\nallow_under_resolved = true\n");
+    write(&d, "c.toml", &allowed);
+    let o = swimfsi(&d, &["run", "c.toml", "--out", "r", "--quiet"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("WARNING"), "{}", stderr(&o));
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("r/summary.json")).unwrap()).unwrap();
+    let warnings = summary["warnings"].as_array().unwrap();
+    assert!(warnings.iter().any(|w| w.as_str().unwrap().contains("numerics.dt = 0.05 s")), "{warnings:?}");
+}
+
+#[test]
+fn a_window_too_short_to_judge_is_not_quasi_steady() {
+    let d = scratch("short-window");
+    write(&d, "case.toml", SHORT_RUN);
+    let o = swimfsi(&d, &["run", "case.toml", "--out", "r", "--quiet"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("r/summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["quasi_steady"], false, "a 40-step window was judged quasi-steady");
+    assert!(summary["window_periods"].as_f64().unwrap() < 4.0);
+    assert!(summary["warnings"][0].as_str().unwrap().contains("fewer than 4"));
+}

@@ -65,6 +65,7 @@ enum Command {
         resume: Option<PathBuf>,
     },
     /// Run a parameter sweep in parallel (resumable: only missing points run), or merge shards with --collect.
+    #[command(after_long_help = SWEEP_FORMAT)]
     Sweep {
         /// Sweep file (TOML).
         sweep: Option<PathBuf>,
@@ -139,6 +140,26 @@ enum Command {
         force: bool,
     },
 }
+
+/// The sweep file format, shown by `swimfsi sweep --help`.
+const SWEEP_FORMAT: &str = r#"Sweep file (TOML):
+
+  [sweep]
+  base = "case.toml"          # optional, relative to the sweep file; default: the embedded case
+  [[sweep.parameter]]         # the first parameter is the x axis of `swimfsi plot`
+  key = "actuation.feedback.delay_over_t1"   # any numeric case key, or the pseudo-keys
+  start = 0.1                 #   actuation.feedback.delay_over_t1 (tau/T1, snapped to whole steps) and
+  stop = 3.0                  #   actuation.heave.frequency_over_f1 (f over the rig's own F1)
+  count = 30                  # or: values = [0.1, 0.2, 0.5]
+  [[sweep.parameter]]         # further parameters: one curve per value
+  key = "structure.damping"
+  values = [0.005, 0.01, 0.02]
+  [case]                      # overrides applied to every point, as in a case file
+  numerics.duration = 40.0
+
+Points are the Cartesian product, the first parameter fastest; two points that are one case after snapping
+run once. DIR gets points/<id>/ (a run directory per point, the id a hash of its case), sweep.json (the
+resolved points) and results.csv (one row per point). Exit status 1 when a point failed."#;
 
 /// Runs the command line and turns any error into a message on stderr and a non-zero exit.
 pub fn main() -> ExitCode {

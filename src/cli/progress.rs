@@ -23,15 +23,38 @@ pub struct StepProgress {
     bar: Option<ProgressBar>,
     /// When the last plain line was printed (no terminal).
     last_line: Mutex<Instant>,
+    /// When this segment's first step was reported, and its number.
+    segment: Mutex<Option<(Instant, usize)>>,
 }
 
 impl StepProgress {
     /// Shared, for [`crate::run::RunOptions::progress`].
     pub fn shared() -> Arc<dyn RunProgress> {
         Arc::new(StepProgress {
-            bar: terminal_bar("{bar:40} {pos}/{len} steps  {msg}  [{elapsed} < {eta}]"),
+            bar: terminal_bar("{bar:40} {pos}/{len} steps  {msg}  [{elapsed}]"),
             last_line: Mutex::new(Instant::now()),
+            segment: Mutex::new(None),
         })
+    }
+
+    /// The time left (s) at `step` of `total`, from the mean rate of this segment's steps: indicatif's own
+    /// ETA follows the last seconds' rate, which swung tenfold as the wake grew; the mean moves smoothly
+    /// (it underestimates while the cost per step still grows with the wake).
+    fn eta_s(&self, step: usize, total: usize) -> Option<f64> {
+        let mut segment = self.segment.lock().unwrap_or_else(|e| e.into_inner());
+        let (started, first) = *segment.get_or_insert((Instant::now(), step));
+        let done = step.checked_sub(first).filter(|&d| d > 0)?;
+        Some(started.elapsed().as_secs_f64() / done as f64 * total.saturating_sub(step) as f64)
+    }
+}
+
+/// Seconds as `1h02m`, `3m05s` or `42s`.
+fn duration_text(s: f64) -> String {
+    let s = s.round() as u64;
+    match s {
+        0..60 => format!("{s}s"),
+        60..3600 => format!("{}m{:02}s", s / 60, s % 60),
+        _ => format!("{}h{:02}m", s / 3600, s / 60 % 60),
     }
 }
 
@@ -50,20 +73,25 @@ impl RunProgress for StepProgress {
             if step.is_multiple_of(64) || step == total {
                 b.set_length(total as u64);
                 b.set_position(step as u64);
-                b.set_message(format!("t = {t:.2} s  V_par = {v_par:+.4} m/s"));
+                let eta = self.eta_s(step, total).map_or(String::new(), |e| format!("  ~{} left", duration_text(e)));
+                b.set_message(format!("t = {t:.2} s  V_par = {v_par:+.4} m/s{eta}"));
             }
         } else {
+            // Every step, so the segment's start is its first step.
+            let eta = self.eta_s(step, total);
             let mut last = self.last_line.lock().unwrap_or_else(|e| e.into_inner());
             if last.elapsed().as_secs_f64() > 10.0 || step == total {
                 *last = Instant::now();
-                eprintln!("step {step}/{total}  t = {t:.3} s  V_par = {v_par:+.5} m/s");
+                let eta = eta.map_or(String::new(), |e| format!("  ~{} left", duration_text(e)));
+                eprintln!("step {step}/{total}  t = {t:.3} s  V_par = {v_par:+.5} m/s{eta}");
             }
         }
     }
 
     fn finish(&self) {
+        // Left where it stopped: an interrupted or failed run's bar does not jump to the end.
         if let Some(b) = &self.bar {
-            b.finish();
+            b.abandon();
         }
     }
 }
@@ -102,8 +130,9 @@ impl SweepProgress for PointProgress {
     }
 
     fn finish(&self) {
+        // Left where it stopped: an interrupted or failed run's bar does not jump to the end.
         if let Some(b) = &self.bar {
-            b.finish();
+            b.abandon();
         }
     }
 }

@@ -26,6 +26,9 @@ pub fn run(case_path: Option<&Path>, out: PathBuf, force: bool, quiet: bool) -> 
             out.display()
         );
     }
+    for w in crate::run::resolution_warnings(&case).iter().filter(|_| case.numerics.allow_under_resolved) {
+        eprintln!("WARNING (numerics.allow_under_resolved = true): {w}");
+    }
     let control = stop_on_signals()?;
     let s = run_case_with(&case, &options, &control)?;
     report(&s, &out);
@@ -57,6 +60,9 @@ fn stop_on_signals() -> anyhow::Result<RunControl> {
 }
 
 fn report(s: &RunSummary, out: &Path) {
+    for w in &s.warnings {
+        eprintln!("WARNING: {w}");
+    }
     println!(
         "V-bar = {:.5} m/s, f = {:.4} Hz (T/T1 = {:.3}), tail amplitude = {:.4} m, quasi-steady: {}, {} steps in {:.1} s, {:.2} coupling iterations per step",
         s.mean_velocity,

@@ -94,7 +94,7 @@ impl Default for Case {
 impl Case {
     /// Reads a case file, merged over the default, and validates it.
     pub fn from_file(path: &Path) -> Result<Case, ConfigError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
+        let text = read_input(path, "case file").map_err(|source| ConfigError::Io {
             path: path.display().to_string(),
             source,
         })?;
@@ -143,6 +143,21 @@ impl Case {
     pub fn total_steps(&self) -> usize {
         (self.numerics.duration / self.numerics.dt).round() as usize
     }
+}
+
+/// Largest case or sweep file read (bytes): checked before reading, so a huge file is refused at once
+/// instead of being parsed into gigabytes first. The largest sweep (100,000 values) takes about 2 MB.
+pub const MAX_INPUT_BYTES: u64 = 4 << 20;
+
+/// Reads an input file (`what` names it in errors) of at most [`MAX_INPUT_BYTES`].
+pub fn read_input(path: &Path, what: &str) -> Result<String, std::io::Error> {
+    let len = std::fs::metadata(path)?.len();
+    if len > MAX_INPUT_BYTES {
+        return Err(std::io::Error::other(format!(
+            "{len} bytes, more than the {MAX_INPUT_BYTES} (4 MiB) a {what} may have"
+        )));
+    }
+    std::fs::read_to_string(path)
 }
 
 /// Largest number of time steps of a run (the wake and the delay buffer are preallocated for the run).

@@ -258,6 +258,12 @@ pub struct Numerics {
     pub coupling_tolerance: f64,
     /// Fluid–structure coupling iteration limit.
     pub coupling_max_iterations: usize,
+    /// Run a case whose `dt` resolves the highest mode it can excite with fewer than
+    /// [`crate::run::MIN_STEPS_PER_PERIOD`] steps per period (refused otherwise), with a warning on stderr and
+    /// in `summary.json`. Left out of the case's TOML when false, so a case's hash (its sweep point id and
+    /// checkpoint case hash) is the one it had before the key existed.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub allow_under_resolved: bool,
 }
 
 /// When a run ends (`numerics.stop`).

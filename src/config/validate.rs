@@ -2,7 +2,6 @@
 //! file, all violations reported together as `key = value: rule (unit)`.
 
 use super::{ActuationKind, Case, ConfigError, MAX_STEPS, StopRule, Violation, whole_steps};
-use std::fmt;
 
 impl Case {
     /// Checks every value against its allowed range; all violations are reported together.
@@ -76,7 +75,7 @@ impl Case {
             ActuationKind::Feedback => {
                 c.finite("actuation.feedback.gain", a.feedback.gain, "N m/rad");
                 c.non_negative("actuation.feedback.delay", a.feedback.delay, "s");
-                if dt > 0.0 && a.feedback.delay.is_finite() && a.feedback.delay >= 0.0 && self.delay_steps().is_none() {
+                if dt > 0.0 && dt.is_finite() && a.feedback.delay.is_finite() && a.feedback.delay >= 0.0 && self.delay_steps().is_none() {
                     let n = (a.feedback.delay / dt).floor();
                     c.rule(
                         "actuation.feedback.delay",
@@ -122,12 +121,27 @@ impl Case {
         let n = &self.numerics;
         c.positive("numerics.dt", n.dt, "s");
         c.positive("numerics.duration", n.duration, "s");
-        if n.dt > 0.0 && n.duration.is_finite() {
+        if n.dt > 0.0 && n.dt.is_finite() && n.duration.is_finite() {
             c.rule(
                 "numerics.duration",
                 n.duration,
                 n.duration >= n.dt,
                 format!("must be at least one time step, dt = {} (s)", fmt_g(n.dt)),
+            );
+        }
+        if n.dt > 0.0 && n.dt.is_finite() && n.duration.is_finite() && n.duration >= n.dt {
+            // A run takes whole steps: a duration between two would be recorded as a time it did not run to.
+            let k = (n.duration / n.dt).floor();
+            c.rule(
+                "numerics.duration",
+                n.duration,
+                whole_steps(n.duration, n.dt).is_some(),
+                format!(
+                    "must be a whole number of time steps (dt = {} s); the nearest valid durations are {} and {} (s)",
+                    fmt_g(n.dt),
+                    fmt_g(k * n.dt),
+                    fmt_g((k + 1.0) * n.dt)
+                ),
             );
         }
         c.rule(
@@ -142,7 +156,7 @@ impl Case {
         c.count("numerics.coupling_max_iterations", n.coupling_max_iterations, 1, 10000);
 
         c.count("analysis.window_steps", self.analysis.window_steps, 2, usize::MAX);
-        if n.dt > 0.0 && n.duration.is_finite() && n.duration >= n.dt {
+        if n.dt > 0.0 && n.dt.is_finite() && n.duration.is_finite() && n.duration >= n.dt && self.total_steps() <= MAX_STEPS {
             let steps = self.total_steps();
             c.rule(
                 "analysis.window_steps",
@@ -163,7 +177,7 @@ impl Case {
             n.rest_tolerance > 0.0 && n.rest_tolerance < 1.0,
             "must be in (0, 1) (speed over L F1 and tail displacement over L, dimensionless)".to_string(),
         );
-        if n.stop == StopRule::QuasiSteady && n.dt > 0.0 && n.duration.is_finite() && n.duration >= n.dt {
+        if n.stop == StopRule::QuasiSteady && n.dt > 0.0 && n.dt.is_finite() && n.duration.is_finite() && n.duration >= n.dt {
             let window = self.analysis.window_steps;
             c.rule(
                 "numerics.duration",
@@ -185,7 +199,7 @@ impl Case {
         c.count("output.timeseries_every", self.output.timeseries_every, 1, usize::MAX);
         let o = &self.output;
         c.non_negative("output.snapshot_interval", o.snapshot_interval, "s");
-        if o.snapshot_interval > 0.0 && o.snapshot_interval.is_finite() && n.dt > 0.0 {
+        if o.snapshot_interval > 0.0 && o.snapshot_interval.is_finite() && n.dt > 0.0 && n.dt.is_finite() && n.dt.is_finite() {
             let ok = whole_steps(o.snapshot_interval, n.dt).is_some_and(|k| k >= 1);
             let k = (o.snapshot_interval / n.dt).floor().max(1.0);
             c.rule(
@@ -215,7 +229,7 @@ impl Case {
             "must be in (0, 1] (relative length change, dimensionless)".to_string(),
         );
         c.positive("health.energy_growth", h.energy_growth, "dimensionless");
-        if n.dt > 0.0 && n.duration.is_finite() && n.duration >= n.dt {
+        if n.dt > 0.0 && n.dt.is_finite() && n.duration.is_finite() && n.duration >= n.dt {
             // The wake is preallocated for one particle per step: bound it before anything is allocated.
             c.rule(
                 "numerics.duration",
@@ -227,7 +241,7 @@ impl Case {
                 ),
             );
         }
-        if a.kind == ActuationKind::Feedback && n.dt > 0.0 && a.feedback.delay.is_finite() && a.feedback.delay >= 0.0 {
+        if a.kind == ActuationKind::Feedback && n.dt > 0.0 && n.dt.is_finite() && a.feedback.delay.is_finite() && a.feedback.delay >= 0.0 {
             // The delay buffer holds one body shape per delay step.
             c.rule(
                 "actuation.feedback.delay",
@@ -253,11 +267,35 @@ impl Case {
     }
 }
 
-/// Shortest round-trip text of a value, for messages.
-fn fmt_g(x: f64) -> String {
+/// A value for messages: at most 12 decimals, trailing zeros trimmed (so 0.6000000000000001 reads 0.6); in
+/// exponent form beyond 1e9 or below 1e-4 in magnitude (so 1e300 is not 301 digits, nor 1e-300 a 0).
+pub(crate) fn fmt_g(x: f64) -> String {
+    if !x.is_finite() || x == 0.0 {
+        return x.to_string();
+    }
+    if !(1e-4..1e9).contains(&x.abs()) {
+        return format!("{x:e}");
+    }
     let s = format!("{:.12}", x);
     let s = s.trim_end_matches('0').trim_end_matches('.');
     s.to_string()
+}
+
+/// A value as a message shows it ([`fmt_g`] for numbers).
+trait Readable {
+    fn readable(&self) -> String;
+}
+
+impl Readable for f64 {
+    fn readable(&self) -> String {
+        fmt_g(*self)
+    }
+}
+
+impl Readable for usize {
+    fn readable(&self) -> String {
+        self.to_string()
+    }
 }
 
 #[derive(Default)]
@@ -266,20 +304,28 @@ struct Checker {
 }
 
 impl Checker {
-    fn rule(&mut self, key: &str, value: impl fmt::Display, ok: bool, rule: String) {
+    fn rule(&mut self, key: &str, value: impl Readable, ok: bool, rule: String) {
         if !ok {
             self.violations.push(Violation {
                 key: key.to_string(),
-                value: value.to_string(),
+                value: value.readable(),
                 rule,
             });
         }
     }
     fn positive(&mut self, key: &str, v: f64, unit: &str) {
-        self.rule(key, v, v.is_finite() && v > 0.0, format!("must be > 0 ({unit})"));
+        let rule = match v.is_finite() {
+            true => format!("must be > 0 ({unit})"),
+            false => format!("must be a finite number > 0 ({unit})"),
+        };
+        self.rule(key, v, v.is_finite() && v > 0.0, rule);
     }
     fn non_negative(&mut self, key: &str, v: f64, unit: &str) {
-        self.rule(key, v, v.is_finite() && v >= 0.0, format!("must be >= 0 ({unit})"));
+        let rule = match v.is_finite() {
+            true => format!("must be >= 0 ({unit})"),
+            false => format!("must be a finite number >= 0 ({unit})"),
+        };
+        self.rule(key, v, v.is_finite() && v >= 0.0, rule);
     }
     fn finite(&mut self, key: &str, v: f64, unit: &str) {
         self.rule(key, v, v.is_finite(), format!("must be a finite number ({unit})"));

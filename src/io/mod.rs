@@ -16,9 +16,14 @@ pub enum OutputError {
     Occupied(PathBuf, String),
     /// The directory holds what another command (or another case) wrote, per its marker ([`MARKER`]).
     #[error(
-        "{} holds the output of `swimfsi {found}`{}, not of `swimfsi {wanted}`; choose another --out{}",
+        "{} holds {}; choose another --out{}",
         dir.display(),
-        case.as_ref().map(|c| format!(" (case {c})")).unwrap_or_default(),
+        match (found == wanted, case) {
+            (true, Some(c)) => format!("the output of `swimfsi {found}` for another case (hash {c})"),
+            (true, None) => format!("the output of `swimfsi {found}` for another case"),
+            (false, Some(c)) => format!("the output of `swimfsi {found}` (case {c}), not of `swimfsi {wanted}`"),
+            (false, None) => format!("the output of `swimfsi {found}`, not of `swimfsi {wanted}`"),
+        },
         if *forceable { " or pass --force to replace it" } else { "" }
     )]
     OtherKind {

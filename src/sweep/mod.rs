@@ -59,6 +59,14 @@ pub enum SweepError {
     /// Reading failed.
     #[error("cannot read sweep file {path}: {source}")]
     Io { path: String, source: std::io::Error },
+    /// The base case named by `sweep.base` could not be read.
+    #[error("{origin}: sweep.base = {base:?}: cannot read the base case {path}: {source}")]
+    BaseIo {
+        origin: String,
+        base: String,
+        path: String,
+        source: std::io::Error,
+    },
     /// Not TOML, an unknown key, or a value of the wrong type.
     #[error("{origin}: {message}")]
     Parse { origin: String, message: String },
@@ -134,7 +142,7 @@ pub struct Sweep {
 impl Sweep {
     /// Reads a sweep file.
     pub fn from_file(path: &Path) -> Result<Sweep, SweepError> {
-        let text = std::fs::read_to_string(path).map_err(|source| SweepError::Io {
+        let text = crate::config::read_input(path, "sweep file").map_err(|source| SweepError::Io {
             path: path.display().to_string(),
             source,
         })?;
@@ -150,12 +158,26 @@ impl Sweep {
         let table: toml::Table = text
             .parse()
             .map_err(|e: toml::de::Error| perr(e.to_string().trim().to_string()))?;
-        let file: SweepFile = serde_path_to_error::deserialize(toml::Value::Table(table))
-            .map_err(|e| perr(format!("{}: {}", e.path(), e.inner().message().trim())))?;
+        if !table.contains_key("sweep") {
+            return Err(perr(
+                "no [sweep] table: a sweep file needs [sweep] with at least one [[sweep.parameter]] \
+                 (key and values, or start, stop and count; see `swimfsi sweep --help`)"
+                    .into(),
+            ));
+        }
+        let file: SweepFile = serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
+            let message = e.inner().message().trim().to_string();
+            match e.path().to_string().as_str() {
+                "." => perr(message),
+                path => perr(format!("{path}: {message}")),
+            }
+        })?;
         let base_text = match &file.sweep.base {
-            Some(p) => {
-                let p = dir.map_or(p.clone(), |d| d.join(p));
-                std::fs::read_to_string(&p).map_err(|source| SweepError::Io {
+            Some(b) => {
+                let p = dir.map_or(b.clone(), |d| d.join(b));
+                crate::config::read_input(&p, "case file").map_err(|source| SweepError::BaseIo {
+                    origin: origin.to_string(),
+                    base: b.display().to_string(),
                     path: p.display().to_string(),
                     source,
                 })?
