@@ -274,7 +274,8 @@ pub fn resume_run(options: &RunOptions, control: &RunControl) -> Result<RunSumma
     let found = checkpoint::list(&checkpoint::dir_of(dir));
     if found.is_empty() {
         return Err(refuse(format!(
-            "no checkpoint in {} (the run stopped before its first one, written after {FIRST_CHECKPOINT_AFTER_S} s              of wall time or output.checkpoint_every steps); start it again with `swimfsi run {} --out {} --force`",
+            "no checkpoint in {} (the run stopped before its first one, written after {FIRST_CHECKPOINT_AFTER_S} s \
+             of wall time or output.checkpoint_every steps); start it again with `swimfsi run {} --out {} --force`",
             checkpoint::dir_of(dir).display(),
             dir.join("case.toml").display(),
             dir.display()

@@ -271,18 +271,27 @@ fn the_fig6a_presets_first_point_id_is_the_recorded_one() {
     assert_eq!(sweep.points[0].id, "03e440f86661a21e");
 }
 
-/// A sweep with duplicate and snapped values killed (SIGKILL) part way, twice, then run to the end:
-/// results.csv has exactly one row per resolved point, each finished.
+/// A sweep with duplicate and snapped values killed (SIGKILL) part way, twice (each time once one more
+/// point has finished, while others still run), then run to the end: results.csv has exactly one row per
+/// resolved point, each finished, and the last run reran none of the points finished before.
 #[test]
 fn a_killed_sweep_with_duplicates_ends_with_one_row_per_resolved_point() {
     let d = scratch("kill-duplicates");
-    let values = "[0.4995, 0.499, 0.6, 0.6, 0.7, 0.4995, 0.8]";
-    let extra = "numerics.duration = 0.5\n";
-    let text = sweep_text("actuation.feedback.delay_over_t1", values, "").replace("numerics.duration = 0.1\n", extra);
+    let values = "[0.4995, 0.499, 0.6, 0.6, 0.7, 0.4995, 0.8, 0.9, 0.9]";
+    let text = sweep_text("actuation.feedback.delay_over_t1", values, "")
+        .replace("numerics.duration = 0.1\n", "numerics.duration = 1.0\n");
     write(&d, "s.toml", &text);
     let resolved = swimfsi::sweep::Sweep::from_file(&d.join("s.toml")).unwrap().distinct().len();
-    assert_eq!(resolved, 4);
-    for wait_ms in [150, 400] {
+    assert_eq!(resolved, 5);
+    let finished = || -> usize {
+        std::fs::read_dir(d.join("s/points"))
+            .into_iter()
+            .flatten()
+            .flatten()
+            .filter(|e| e.path().join("summary.json").exists())
+            .count()
+    };
+    for kill_after in [1, 2] {
         let mut child = Command::new(exe())
             .current_dir(&d)
             .args(["sweep", "s.toml", "--out", "s", "--quiet", "--jobs", "2"])
@@ -290,12 +299,18 @@ fn a_killed_sweep_with_duplicates_ends_with_one_row_per_resolved_point() {
             .stderr(std::process::Stdio::null())
             .spawn()
             .unwrap();
-        std::thread::sleep(std::time::Duration::from_millis(wait_ms));
-        let _ = child.kill();
-        let _ = child.wait();
+        while finished() < kill_after && child.try_wait().unwrap().is_none() {
+            std::thread::sleep(std::time::Duration::from_millis(2));
+        }
+        assert!(child.try_wait().unwrap().is_none(), "the sweep ended before it was killed");
+        child.kill().unwrap();
+        child.wait().unwrap();
     }
+    let done_before = finished();
+    assert!((2..resolved).contains(&done_before), "{done_before} points finished before the last run");
     let o = swimfsi(&d, &["sweep", "s.toml", "--out", "s", "--quiet", "--jobs", "2"]);
     assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).contains(&format!("{done_before} done before")), "{}", stdout(&o));
     let rows = results_rows(&d.join("s"));
     assert_eq!(rows.len(), resolved, "{rows:?}");
     let ids: std::collections::HashSet<&str> = rows.iter().map(|r| r.split(',').nth(1).unwrap()).collect();
@@ -374,4 +389,70 @@ fn a_window_too_short_to_judge_is_not_quasi_steady() {
     assert_eq!(summary["quasi_steady"], false, "a 40-step window was judged quasi-steady");
     assert!(summary["window_periods"].as_f64().unwrap() < 4.0);
     assert!(summary["warnings"][0].as_str().unwrap().contains("fewer than 4"));
+}
+
+#[test]
+fn resume_without_a_checkpoint_says_how_to_start_again() {
+    let d = scratch("no-checkpoint");
+    write(&d, "case.toml", SHORT_RUN);
+    assert!(
+        swimfsi(&d, &["run", "case.toml", "--out", "r", "--quiet"])
+            .status
+            .success()
+    );
+    // What a run killed before its first checkpoint leaves: the marker, the case, the partial series.
+    std::fs::remove_file(d.join("r/summary.json")).unwrap();
+    std::fs::rename(d.join("r/timeseries.csv"), d.join("r/timeseries.csv.partial")).unwrap();
+    let o = swimfsi(&d, &["run", "--resume", "r"]);
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    let advice = "start it again with `swimfsi run r/case.toml --out r --force`";
+    assert!(e.contains("no checkpoint") && e.contains(advice), "{e}");
+    // The advice works: the run's own case.toml is not the user's input.
+    let o = swimfsi(&d, &["run", "r/case.toml", "--out", "r", "--force", "--quiet"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(d.join("r/summary.json").exists());
+}
+
+#[test]
+fn modes_says_which_f1_its_t_over_t1_column_uses() {
+    let d = scratch("modes");
+    let o = swimfsi(&d, &["modes"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    let f1 = swimfsi::coupling::fluid_loaded_frequencies(&swimfsi::Case::default()).unwrap()[0];
+    assert!(out.contains(&format!("T1 = 1/f1 with f1 = {f1:.4} Hz")), "{out}");
+    assert!(out.contains("analysis.first_natural_frequency = 1.071 Hz"), "{out}");
+}
+
+#[test]
+fn sweep_help_shows_the_sweep_file_format() {
+    let d = scratch("sweep-help");
+    let o = swimfsi(&d, &["sweep", "--help"]);
+    assert!(o.status.success());
+    let out = stdout(&o);
+    for needle in ["[[sweep.parameter]]", "key = ", "values = ", "start = ", "count = ", "[case]", "base = "] {
+        assert!(out.contains(needle), "{needle} missing from `sweep --help`:\n{out}");
+    }
+}
+
+#[test]
+fn every_writing_command_refuses_a_regular_file_as_out() {
+    let d = scratch("out-file-all");
+    write(&d, "afile", "x");
+    write(&d, "plate.toml", PLATE);
+    write(&d, "s.toml", &sweep_text("structure.damping", "[0.01]", ""));
+    for args in [
+        &["fluid", "plate.toml", "--out", "afile"][..],
+        &["sweep", "s.toml", "--out", "afile", "--quiet"][..],
+    ] {
+        let o = swimfsi(&d, args);
+        assert!(!o.status.success(), "{args:?}");
+        assert!(
+            stderr(&o).contains("--out afile: is a file, not a directory"),
+            "{args:?}: {}",
+            stderr(&o)
+        );
+        assert_eq!(std::fs::read_to_string(d.join("afile")).unwrap(), "x");
+    }
 }

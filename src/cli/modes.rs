@@ -114,9 +114,17 @@ pub fn run(case: Option<&Path>, vacuum: bool, json: bool) -> anyhow::Result<()> 
                 c.fluid.stream_velocity[0], c.fluid.stream_velocity[1]
             );
         }
-        println!("{:>4}  {:>12}  {:>9}", "mode", "f (Hz)", "T/T1");
+        // T1 here is the period of the first mode computed above, not analysis.first_natural_frequency (the
+        // paper's measured F1, which `run` reports T/T1 against): the header says which.
+        let f1 = freqs.first().copied().unwrap_or(f64::NAN);
+        println!(
+            "(T1 = 1/f1 with f1 = {f1:.4} Hz, the first mode computed here; `run` reports T/T1 against \
+             analysis.first_natural_frequency = {} Hz)",
+            c.analysis.first_natural_frequency
+        );
+        println!("{:>4}  {:>12}  {:>12}", "mode", "f (Hz)", "T/T1 (f1/f)");
         for (k, f) in freqs.iter().enumerate() {
-            println!("{:>4}  {:>12.6}  {:>9.4}", k + 1, f, freqs[0] / f);
+            println!("{:>4}  {:>12.6}  {:>12.4}", k + 1, f, f1 / f);
         }
     }
     Ok(())

@@ -136,3 +136,42 @@ impl SweepProgress for PointProgress {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::time::Duration;
+
+    fn hidden(segment: Option<(Instant, usize)>) -> StepProgress {
+        StepProgress {
+            bar: Some(ProgressBar::hidden()),
+            last_line: Mutex::new(Instant::now()),
+            segment: Mutex::new(segment),
+        }
+    }
+
+    /// Ctrl-C at step 128 of 48,000: the bar stays at 128 (indicatif's `finish` moved it to 48,000, as if the
+    /// run had finished).
+    #[test]
+    fn an_interrupted_runs_bar_stays_where_it_stopped() {
+        let p = hidden(None);
+        p.step(128, 48_000, &Observation::default());
+        p.finish();
+        let b = p.bar.as_ref().unwrap();
+        assert_eq!((b.position(), b.length()), (128, Some(48_000)));
+    }
+
+    /// The time left is the segment's mean time per step times the steps left: 10 s for the first 100 steps
+    /// of 1,100 leave 100 s, whatever the last seconds' rate was.
+    #[test]
+    fn the_eta_is_the_segments_mean_rate() {
+        let p = hidden(Some((Instant::now() - Duration::from_secs(10), 0)));
+        let eta = p.eta_s(100, 1_100).unwrap();
+        assert!((100.0..101.0).contains(&eta), "{eta}");
+        // The first report of a segment starts it and has no rate yet.
+        assert_eq!(hidden(None).eta_s(64, 1_100), None);
+        assert_eq!(duration_text(3725.0), "1h02m");
+        assert_eq!(duration_text(185.0), "3m05s");
+        assert_eq!(duration_text(42.4), "42s");
+    }
+}
