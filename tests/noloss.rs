@@ -456,3 +456,33 @@ fn every_writing_command_refuses_a_regular_file_as_out() {
         assert_eq!(std::fs::read_to_string(d.join("afile")).unwrap(), "x");
     }
 }
+
+#[test]
+fn plot_animate_and_stability_never_write_among_files_they_did_not_write() {
+    let d = scratch("pictures");
+    write(&d, "case.toml", SHORT_RUN);
+    for out in ["r", "r2"] {
+        let o = swimfsi(&d, &["run", "case.toml", "--out", out, "--quiet"]);
+        assert!(o.status.success(), "{}", stderr(&o));
+    }
+    std::fs::create_dir_all(d.join("mine")).unwrap();
+    write(&d.join("mine"), "velocity.png", "my picture");
+    write(&d, "mine.gif", "my animation");
+    let refused = |args: &[&str], says: &str| {
+        let o = swimfsi(&d, args);
+        assert!(!o.status.success(), "{args:?} was accepted");
+        assert!(stderr(&o).contains(says), "{args:?}: {}", stderr(&o));
+    };
+    refused(&["plot", "r", "--out", "mine"], "--out mine: it holds 1 entries swimfsi did not write");
+    refused(&["plot", "r", "--out", "r2"], "holds the output of `swimfsi run`");
+    refused(&["animate", "r", "--out", "mine.gif"], "--out mine.gif: the file exists");
+    refused(&["stability", "--tau-max", "1", "--out", "r"], "holds the output of `swimfsi run`");
+    assert_eq!(std::fs::read_to_string(d.join("mine/velocity.png")).unwrap(), "my picture");
+    assert_eq!(std::fs::read_to_string(d.join("mine.gif")).unwrap(), "my animation");
+    // A new directory is drawn into, and drawn into again (the marker says the pictures are swimfsi's).
+    for _ in 0..2 {
+        let o = swimfsi(&d, &["plot", "r", "--out", "pics"]);
+        assert!(o.status.success(), "{}", stderr(&o));
+    }
+    assert!(d.join("pics/velocity.png").exists());
+}

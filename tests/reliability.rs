@@ -461,10 +461,11 @@ fn a_tiny_stiffness_under_feedback_loses_the_structural_newton() {
 #[test]
 fn a_far_too_large_step_on_a_passive_body_creates_energy() {
     // A strongly bent passive body released in still water must lose energy; dt = 0.08 s (64 times the
-    // default) with the energy-conserving trapezoidal rule makes it gain some in its first step.
+    // default) with the energy-conserving trapezoidal rule makes it gain some in its first step. (Such a dt
+    // is refused before the run unless allowed: 1.8 steps per period of the third mode.)
     let case = format!(
         "{FAIL_BASE}[actuation]\nkind = \"none\"\n[initial]\ncurvature = 3.0\n\
-         [numerics]\ndt = 0.08\nduration = 1.6\nbossak_alpha = 0.0\n"
+         [numerics]\ndt = 0.08\nduration = 1.6\nbossak_alpha = 0.0\nallow_under_resolved = true\n"
     );
     assert_fails("bigdt", &case, "energy_growth", "a passive body gained energy");
 }

@@ -50,8 +50,9 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
         .out
         .clone()
         .unwrap_or_else(|| a.dir.join("plots").join("animation.gif"));
-    if let Some(p) = out.parent().filter(|p| !p.as_os_str().is_empty()) {
-        std::fs::create_dir_all(p)?;
+    crate::io::claim_picture_file(&out, "animate", a.out.is_none())?;
+    if let Some(still) = &a.still {
+        crate::io::claim_picture_file(still, "animate", false)?;
     }
     let mut o = AnimateOptions::new(out.clone());
     o.fps = a.fps;

@@ -6,6 +6,7 @@ use std::time::Instant;
 
 pub fn run(dir: &Path, out: Option<PathBuf>) -> anyhow::Result<()> {
     let started = Instant::now();
+    let default = out.is_none();
     let out = out.unwrap_or_else(|| dir.join("plots"));
     let fluid = crate::io::read_marker(dir).is_some_and(|m| m.command == "fluid")
         || std::fs::read_to_string(dir.join("summary.json")).is_ok_and(|t| t.contains("\"mean_thrust\""));
@@ -15,11 +16,8 @@ pub fn run(dir: &Path, out: Option<PathBuf>) -> anyhow::Result<()> {
          does not draw; its timeseries.csv has a header row naming each column, for any plotting tool",
         dir.display()
     );
-    anyhow::ensure!(
-        !out.exists() || out.is_dir(),
-        "--out {}: is a file, not a directory",
-        out.display()
-    );
+    let case = crate::io::read_marker(dir).and_then(|m| m.case).unwrap_or_default();
+    crate::io::claim_unforced_dir(&out, "plot", &case, default)?;
     let (files, notes) = match viz::detect(dir)? {
         ResultKind::Run => viz::plot_run(dir, &out)?,
         ResultKind::Sweep => (viz::plot_sweep(dir, &out)?, vec![]),

@@ -59,6 +59,9 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
         grid_steps: a.grid_steps,
         ..ChartSpec::default()
     };
+    // Bad flags first, then the directory, both before the chart is computed.
+    spec.validate()?;
+    crate::io::claim_unforced_dir(&a.out, "stability", "", false)?;
     let chart = Chart::compute(&spec)?;
     write_stability_chart(&chart, &a.out)?;
     println!(

@@ -111,8 +111,10 @@ impl Case {
                 self.initial.curvature,
                 self.initial.curvature.abs() <= max,
                 format!(
-                    "must be within +-pi / L = {} so the start shape is at most a half circle (1/m)",
-                    fmt_g(max)
+                    "must be within +-pi / L = {} (structure.length L = {} m) so the start shape is at most a \
+                     half circle (1/m)",
+                    fmt_g(max),
+                    fmt_g(s.length)
                 ),
             );
         }
@@ -268,8 +270,13 @@ impl Case {
 }
 
 /// A value for messages: at most 12 decimals, trailing zeros trimmed (so 0.6000000000000001 reads 0.6); in
-/// exponent form beyond 1e9 or below 1e-4 in magnitude (so 1e300 is not 301 digits, nor 1e-300 a 0).
+/// exponent form beyond 1e9 or below 1e-4 in magnitude (so 1e300 is not 301 digits, nor 1e-300 a 0); NaN
+/// as TOML's `nan`.
 pub(crate) fn fmt_g(x: f64) -> String {
+    if x.is_nan() {
+        // As TOML spells it, so the message quotes the input.
+        return "nan".to_string();
+    }
     if !x.is_finite() || x == 0.0 {
         return x.to_string();
     }

@@ -16,13 +16,13 @@ pub enum OutputError {
     Occupied(PathBuf, String),
     /// The directory holds what another command (or another case) wrote, per its marker ([`MARKER`]).
     #[error(
-        "{} holds {}; choose another --out{}",
+        "{} {}; choose another --out{}",
         dir.display(),
         match (found == wanted, case) {
-            (true, Some(c)) => format!("the output of `swimfsi {found}` for another case (hash {c})"),
-            (true, None) => format!("the output of `swimfsi {found}` for another case"),
-            (false, Some(c)) => format!("the output of `swimfsi {found}` (case {c}), not of `swimfsi {wanted}`"),
-            (false, None) => format!("the output of `swimfsi {found}`, not of `swimfsi {wanted}`"),
+            (true, Some(c)) => format!("already holds results of `swimfsi {found}` for another case (hash {c})"),
+            (true, None) => format!("already holds results of `swimfsi {found}` for another case"),
+            (false, Some(c)) => format!("holds the output of `swimfsi {found}` (case {c}), not of `swimfsi {wanted}`"),
+            (false, None) => format!("holds the output of `swimfsi {found}`, not of `swimfsi {wanted}`"),
         },
         if *forceable { " or pass --force to replace it" } else { "" }
     )]
@@ -40,6 +40,17 @@ pub enum OutputError {
         path.display()
     )]
     NotOurs { path: PathBuf, command: &'static str },
+    /// A picture's output directory holds files of someone else's, or a picture file is already there.
+    #[error(
+        "--out {}: {what}, and `swimfsi {command}` would write beside or over them; give a new or empty \
+         directory (swimfsi never overwrites a file it did not write)",
+        path.display()
+    )]
+    Foreign {
+        path: PathBuf,
+        what: String,
+        command: &'static str,
+    },
     /// `--out` names something that is not a directory.
     #[error("--out {}: is a file, not a directory; give a directory (it is created if missing)", .0.display())]
     NotADirectory(PathBuf),
@@ -247,6 +258,67 @@ pub fn claim_output_dir(dir: &Path, command: &'static str, case: &str, force: bo
         },
     }
     write_marker(dir, command, case)
+}
+
+/// The output-directory contract of the commands that write a fixed set of files and have no `--force`
+/// (`plot`, `stability`, `reproduce` of a figure that is not a sweep; `animate` through
+/// [`claim_picture_file`]): `dir` must be a directory (created if missing) that `command` marked before,
+/// new or empty, or the `plots/` folder of the result directory drawn (`owned`: the result's command owns
+/// it); a directory marked by another command (a run's, a sweep's) or holding someone else's files is
+/// refused. Its files are then rewritten in place, so there is nothing to `--force`. The marker names
+/// `command` and `case` (for `plot`, the drawn directory's case).
+pub fn claim_unforced_dir(dir: &Path, command: &'static str, case: &str, owned: bool) -> Result<(), OutputError> {
+    if dir.exists() && !dir.is_dir() {
+        return Err(OutputError::NotADirectory(dir.to_path_buf()));
+    }
+    match read_marker(dir) {
+        Some(m) if m.command == command => {}
+        Some(m) => {
+            return Err(OutputError::OtherKind {
+                dir: dir.to_path_buf(),
+                found: m.command,
+                case: m.case,
+                wanted: command,
+                forceable: false,
+            });
+        }
+        None if owned => {}
+        None => {
+            let others = fs::read_dir(dir).map_or(0, |e| e.count());
+            if others > 0 {
+                return Err(OutputError::Foreign {
+                    path: dir.to_path_buf(),
+                    what: format!("it holds {others} entries swimfsi did not write"),
+                    command,
+                });
+            }
+        }
+    }
+    fs::create_dir_all(dir).map_err(io_err(dir))?;
+    write_marker(dir, command, case)
+}
+
+/// The contract of a picture written to a file the user names (`animate --out FILE`, `--still FILE`): the
+/// file must not exist unless it is in a directory `plot` marked ([`claim_unforced_dir`]) or the drawn
+/// directory's `plots/` (`owned`), where swimfsi drew it before. Its folder is created if missing.
+pub fn claim_picture_file(file: &Path, command: &'static str, owned: bool) -> Result<(), OutputError> {
+    let dir = file.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    if file.is_dir() {
+        return Err(OutputError::Foreign {
+            path: file.to_path_buf(),
+            what: "it is a directory, not a file name".to_string(),
+            command,
+        });
+    }
+    let ours = owned || read_marker(dir).is_some_and(|m| m.command == "plot");
+    if file.exists() && !ours {
+        return Err(OutputError::Foreign {
+            path: file.to_path_buf(),
+            what: "the file exists".to_string(),
+            command,
+        });
+    }
+    fs::create_dir_all(dir).map_err(io_err(dir))
 }
 
 /// A CSV file written row by row through a buffer; `finish` flushes and renames it into place, so the final

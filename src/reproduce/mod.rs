@@ -93,6 +93,10 @@ pub fn reproduce(
     jobs: usize,
     progress: Option<Arc<dyn SweepProgress>>,
 ) -> anyhow::Result<String> {
+    if matches!(figure, Figure::Table1 | Figure::Fig8) {
+        // The swept figures' directories are sweep directories ([`run_sweep`] claims them).
+        crate::io::claim_unforced_dir(out, "reproduce", &format!("{figure:?}").to_lowercase(), false)?;
+    }
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     match figure {
         Figure::Table1 => table1(out),
