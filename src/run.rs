@@ -539,9 +539,20 @@ fn highest_excited(case: &Case) -> Option<(f64, String)> {
             let mut coarse = case.clone();
             coarse.structure.elements = coarse.structure.elements.min(RESOLUTION_ELEMENTS);
             let f = crate::coupling::fluid_loaded_frequencies(&coarse).ok()?;
-            let (k, f) = f.iter().take(3).enumerate().last()?;
-            let kind = if a.kind == ActuationKind::Feedback { "feedback" } else { "passive" };
-            Some((*f, format!("fluid-loaded bending mode {} of the body, the highest a {kind} run can excite", k + 1)))
+            let k = f.len().min(3).checked_sub(1)?;
+            let f = &f[k];
+            let kind = if a.kind == ActuationKind::Feedback {
+                "feedback"
+            } else {
+                "passive"
+            };
+            Some((
+                *f,
+                format!(
+                    "fluid-loaded bending mode {} of the body, the highest a {kind} run can excite",
+                    k + 1
+                ),
+            ))
         }
     }
 }

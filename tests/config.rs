@@ -95,7 +95,10 @@ fn out_of_range_values_are_all_reported_together() {
 #[test]
 fn non_finite_values_are_refused() {
     let e = error_of("[structure]\nlength = nan\n");
-    assert!(e.contains("structure.length = nan: must be a finite number > 0 (m)"), "{e}");
+    assert!(
+        e.contains("structure.length = nan: must be a finite number > 0 (m)"),
+        "{e}"
+    );
     let e = error_of("[initial]\nvelocity = inf\n");
     assert!(
         e.contains("initial.velocity = inf: must be a finite number (m/s)"),

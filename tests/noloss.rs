@@ -281,7 +281,10 @@ fn a_killed_sweep_with_duplicates_ends_with_one_row_per_resolved_point() {
     let text = sweep_text("actuation.feedback.delay_over_t1", values, "")
         .replace("numerics.duration = 0.1\n", "numerics.duration = 1.0\n");
     write(&d, "s.toml", &text);
-    let resolved = swimfsi::sweep::Sweep::from_file(&d.join("s.toml")).unwrap().distinct().len();
+    let resolved = swimfsi::sweep::Sweep::from_file(&d.join("s.toml"))
+        .unwrap()
+        .distinct()
+        .len();
     assert_eq!(resolved, 5);
     let finished = || -> usize {
         std::fs::read_dir(d.join("s/points"))
@@ -302,15 +305,25 @@ fn a_killed_sweep_with_duplicates_ends_with_one_row_per_resolved_point() {
         while finished() < kill_after && child.try_wait().unwrap().is_none() {
             std::thread::sleep(std::time::Duration::from_millis(2));
         }
-        assert!(child.try_wait().unwrap().is_none(), "the sweep ended before it was killed");
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "the sweep ended before it was killed"
+        );
         child.kill().unwrap();
         child.wait().unwrap();
     }
     let done_before = finished();
-    assert!((2..resolved).contains(&done_before), "{done_before} points finished before the last run");
+    assert!(
+        (2..resolved).contains(&done_before),
+        "{done_before} points finished before the last run"
+    );
     let o = swimfsi(&d, &["sweep", "s.toml", "--out", "s", "--quiet", "--jobs", "2"]);
     assert!(o.status.success(), "{}", stderr(&o));
-    assert!(stdout(&o).contains(&format!("{done_before} done before")), "{}", stdout(&o));
+    assert!(
+        stdout(&o).contains(&format!("{done_before} done before")),
+        "{}",
+        stdout(&o)
+    );
     let rows = results_rows(&d.join("s"));
     assert_eq!(rows.len(), resolved, "{rows:?}");
     let ids: std::collections::HashSet<&str> = rows.iter().map(|r| r.split(',').nth(1).unwrap()).collect();
@@ -336,13 +349,23 @@ fn messages_name_the_key_and_a_readable_value() {
     let e = check("[numerics]\nduration = 1e300\n");
     assert!(e.contains("numerics.duration = 1e300"), "{e}");
     let e = check("[numerics]\nduration = 2.0006\n[analysis]\nwindow_steps = 64\n");
-    assert!(e.contains("numerics.duration = 2.0006: must be a whole number of time steps"), "{e}");
+    assert!(
+        e.contains("numerics.duration = 2.0006: must be a whole number of time steps"),
+        "{e}"
+    );
     let o = swimfsi(&d, &["check", "missing.toml"]);
     let e = stderr(&o);
     assert_eq!(e.matches("os error 2").count(), 1, "{e}");
-    write(&d, "nobase.toml", "[sweep]\nbase = \"gone.toml\"\n[[sweep.parameter]]\nkey = \"structure.damping\"\nvalues = [0.01]\n");
+    write(
+        &d,
+        "nobase.toml",
+        "[sweep]\nbase = \"gone.toml\"\n[[sweep.parameter]]\nkey = \"structure.damping\"\nvalues = [0.01]\n",
+    );
     let e = stderr(&swimfsi(&d, &["sweep", "nobase.toml", "--out", "x"]));
-    assert!(e.contains("sweep.base = \"gone.toml\": cannot read the base case"), "{e}");
+    assert!(
+        e.contains("sweep.base = \"gone.toml\": cannot read the base case"),
+        "{e}"
+    );
     write(&d, "noparam.toml", "[case]\nnumerics.duration = 1.0\n");
     let e = stderr(&swimfsi(&d, &["sweep", "noparam.toml", "--out", "x"]));
     assert!(e.contains("no [sweep] table"), "{e}");
@@ -375,7 +398,12 @@ fn an_under_resolved_dt_is_refused_unless_allowed_and_then_marked() {
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(d.join("r/summary.json")).unwrap()).unwrap();
     let warnings = summary["warnings"].as_array().unwrap();
-    assert!(warnings.iter().any(|w| w.as_str().unwrap().contains("numerics.dt = 0.05 s")), "{warnings:?}");
+    assert!(
+        warnings
+            .iter()
+            .any(|w| w.as_str().unwrap().contains("numerics.dt = 0.05 s")),
+        "{warnings:?}"
+    );
 }
 
 #[test]
@@ -386,7 +414,10 @@ fn a_window_too_short_to_judge_is_not_quasi_steady() {
     assert!(o.status.success(), "{}", stderr(&o));
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(d.join("r/summary.json")).unwrap()).unwrap();
-    assert_eq!(summary["quasi_steady"], false, "a 40-step window was judged quasi-steady");
+    assert_eq!(
+        summary["quasi_steady"], false,
+        "a 40-step window was judged quasi-steady"
+    );
     assert!(summary["window_periods"].as_f64().unwrap() < 4.0);
     assert!(summary["warnings"][0].as_str().unwrap().contains("fewer than 4"));
 }
@@ -431,7 +462,15 @@ fn sweep_help_shows_the_sweep_file_format() {
     let o = swimfsi(&d, &["sweep", "--help"]);
     assert!(o.status.success());
     let out = stdout(&o);
-    for needle in ["[[sweep.parameter]]", "key = ", "values = ", "start = ", "count = ", "[case]", "base = "] {
+    for needle in [
+        "[[sweep.parameter]]",
+        "key = ",
+        "values = ",
+        "start = ",
+        "count = ",
+        "[case]",
+        "base = ",
+    ] {
         assert!(out.contains(needle), "{needle} missing from `sweep --help`:\n{out}");
     }
 }
@@ -473,11 +512,23 @@ fn plot_animate_and_stability_never_write_among_files_they_did_not_write() {
         assert!(!o.status.success(), "{args:?} was accepted");
         assert!(stderr(&o).contains(says), "{args:?}: {}", stderr(&o));
     };
-    refused(&["plot", "r", "--out", "mine"], "--out mine: it holds 1 entries swimfsi did not write");
+    refused(
+        &["plot", "r", "--out", "mine"],
+        "--out mine: it holds 1 entries swimfsi did not write",
+    );
     refused(&["plot", "r", "--out", "r2"], "holds the output of `swimfsi run`");
-    refused(&["animate", "r", "--out", "mine.gif"], "--out mine.gif: the file exists");
-    refused(&["stability", "--tau-max", "1", "--out", "r"], "holds the output of `swimfsi run`");
-    assert_eq!(std::fs::read_to_string(d.join("mine/velocity.png")).unwrap(), "my picture");
+    refused(
+        &["animate", "r", "--out", "mine.gif"],
+        "--out mine.gif: the file exists",
+    );
+    refused(
+        &["stability", "--tau-max", "1", "--out", "r"],
+        "holds the output of `swimfsi run`",
+    );
+    assert_eq!(
+        std::fs::read_to_string(d.join("mine/velocity.png")).unwrap(),
+        "my picture"
+    );
     assert_eq!(std::fs::read_to_string(d.join("mine.gif")).unwrap(), "my animation");
     // A new directory is drawn into, and drawn into again (the marker says the pictures are swimfsi's).
     for _ in 0..2 {

@@ -11,7 +11,11 @@ use swimfsi::sweep::Sweep;
 fn keys() -> Vec<(String, &'static str)> {
     fn walk(prefix: &str, t: &toml::Table, out: &mut Vec<(String, &'static str)>) {
         for (k, v) in t {
-            let key = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+            let key = if prefix.is_empty() {
+                k.clone()
+            } else {
+                format!("{prefix}.{k}")
+            };
             match v {
                 toml::Value::Table(t) => walk(&key, t, out),
                 v => out.push((key, v.type_str())),
@@ -27,11 +31,30 @@ fn keys() -> Vec<(String, &'static str)> {
 fn value() -> impl Strategy<Value = String> {
     prop_oneof![
         prop::sample::select(vec![
-            "0", "-1", "1", "2", "0.0", "-0.0", "1e-300", "1e300", "inf", "-inf", "nan", "0.5", "1e-9", "3.0e7",
-            "true", "\"fast\"", "\"x\"", "[1.0, 2.0]", "[]", "9223372036854775807", "-9223372036854775808",
+            "0",
+            "-1",
+            "1",
+            "2",
+            "0.0",
+            "-0.0",
+            "1e-300",
+            "1e300",
+            "inf",
+            "-inf",
+            "nan",
+            "0.5",
+            "1e-9",
+            "3.0e7",
+            "true",
+            "\"fast\"",
+            "\"x\"",
+            "[1.0, 2.0]",
+            "[]",
+            "9223372036854775807",
+            "-9223372036854775808",
         ])
         .prop_map(str::to_string),
-        any::<f64>().prop_map(|x| format!("{x:?}").replace("NaN", "nan").replace("inf", "inf")),
+        any::<f64>().prop_map(|x| format!("{x:?}").replace("NaN", "nan")),
         (1u64..100_000).prop_map(|n| n.to_string()),
         (-10.0f64..10.0).prop_map(|x| format!("{x:?}")),
     ]
@@ -89,7 +112,10 @@ fn check_cases(cases: u32) {
                 }
                 Err(e) => {
                     let m = e.to_string();
-                    prop_assert!(names_a_key(&m, &names), "refusal names no key of the input:\n{text}\n-> {m}");
+                    prop_assert!(
+                        names_a_key(&m, &names),
+                        "refusal names no key of the input:\n{text}\n-> {m}"
+                    );
                 }
             }
             Ok(())
@@ -99,7 +125,11 @@ fn check_cases(cases: u32) {
 
 /// Keys a sweep may name: numeric case keys, the pseudo-keys, and a few that are not.
 fn sweep_text(keys: Vec<(String, &'static str)>) -> impl Strategy<Value = (String, Vec<String>)> {
-    let mut numeric: Vec<String> = keys.into_iter().filter(|(_, t)| *t == "float").map(|(k, _)| k).collect();
+    let mut numeric: Vec<String> = keys
+        .into_iter()
+        .filter(|(_, t)| *t == "float")
+        .map(|(k, _)| k)
+        .collect();
     numeric.extend([
         swimfsi::sweep::DELAY_OVER_T1.to_string(),
         "structure.elements".to_string(),
@@ -135,7 +165,10 @@ fn check_sweeps(cases: u32) {
         .run(&sweep_text(keys()), |(text, names)| {
             if let Err(e) = Sweep::from_toml_str(&text, "generated", None) {
                 let m = e.to_string();
-                prop_assert!(names_a_key(&m, &names), "refusal names no key of the input:\n{text}\n-> {m}");
+                prop_assert!(
+                    names_a_key(&m, &names),
+                    "refusal names no key of the input:\n{text}\n-> {m}"
+                );
             }
             Ok(())
         })

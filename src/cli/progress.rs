@@ -73,7 +73,9 @@ impl RunProgress for StepProgress {
             if step.is_multiple_of(64) || step == total {
                 b.set_length(total as u64);
                 b.set_position(step as u64);
-                let eta = self.eta_s(step, total).map_or(String::new(), |e| format!("  ~{} left", duration_text(e)));
+                let eta = self
+                    .eta_s(step, total)
+                    .map_or(String::new(), |e| format!("  ~{} left", duration_text(e)));
                 b.set_message(format!("t = {t:.2} s  V_par = {v_par:+.4} m/s{eta}"));
             }
         } else {

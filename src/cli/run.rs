@@ -26,7 +26,10 @@ pub fn run(case_path: Option<&Path>, out: PathBuf, force: bool, quiet: bool) -> 
             out.display()
         );
     }
-    for w in crate::run::resolution_warnings(&case).iter().filter(|_| case.numerics.allow_under_resolved) {
+    for w in crate::run::resolution_warnings(&case)
+        .iter()
+        .filter(|_| case.numerics.allow_under_resolved)
+    {
         eprintln!("WARNING (numerics.allow_under_resolved = true): {w}");
     }
     let control = stop_on_signals()?;

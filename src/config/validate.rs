@@ -75,7 +75,12 @@ impl Case {
             ActuationKind::Feedback => {
                 c.finite("actuation.feedback.gain", a.feedback.gain, "N m/rad");
                 c.non_negative("actuation.feedback.delay", a.feedback.delay, "s");
-                if dt > 0.0 && dt.is_finite() && a.feedback.delay.is_finite() && a.feedback.delay >= 0.0 && self.delay_steps().is_none() {
+                if dt > 0.0
+                    && dt.is_finite()
+                    && a.feedback.delay.is_finite()
+                    && a.feedback.delay >= 0.0
+                    && self.delay_steps().is_none()
+                {
                     let n = (a.feedback.delay / dt).floor();
                     c.rule(
                         "actuation.feedback.delay",
@@ -158,7 +163,12 @@ impl Case {
         c.count("numerics.coupling_max_iterations", n.coupling_max_iterations, 1, 10000);
 
         c.count("analysis.window_steps", self.analysis.window_steps, 2, usize::MAX);
-        if n.dt > 0.0 && n.dt.is_finite() && n.duration.is_finite() && n.duration >= n.dt && self.total_steps() <= MAX_STEPS {
+        if n.dt > 0.0
+            && n.dt.is_finite()
+            && n.duration.is_finite()
+            && n.duration >= n.dt
+            && self.total_steps() <= MAX_STEPS
+        {
             let steps = self.total_steps();
             c.rule(
                 "analysis.window_steps",
@@ -179,7 +189,12 @@ impl Case {
             n.rest_tolerance > 0.0 && n.rest_tolerance < 1.0,
             "must be in (0, 1) (speed over L F1 and tail displacement over L, dimensionless)".to_string(),
         );
-        if n.stop == StopRule::QuasiSteady && n.dt > 0.0 && n.dt.is_finite() && n.duration.is_finite() && n.duration >= n.dt {
+        if n.stop == StopRule::QuasiSteady
+            && n.dt > 0.0
+            && n.dt.is_finite()
+            && n.duration.is_finite()
+            && n.duration >= n.dt
+        {
             let window = self.analysis.window_steps;
             c.rule(
                 "numerics.duration",
@@ -201,7 +216,12 @@ impl Case {
         c.count("output.timeseries_every", self.output.timeseries_every, 1, usize::MAX);
         let o = &self.output;
         c.non_negative("output.snapshot_interval", o.snapshot_interval, "s");
-        if o.snapshot_interval > 0.0 && o.snapshot_interval.is_finite() && n.dt > 0.0 && n.dt.is_finite() && n.dt.is_finite() {
+        if o.snapshot_interval > 0.0
+            && o.snapshot_interval.is_finite()
+            && n.dt > 0.0
+            && n.dt.is_finite()
+            && n.dt.is_finite()
+        {
             let ok = whole_steps(o.snapshot_interval, n.dt).is_some_and(|k| k >= 1);
             let k = (o.snapshot_interval / n.dt).floor().max(1.0);
             c.rule(
@@ -243,7 +263,12 @@ impl Case {
                 ),
             );
         }
-        if a.kind == ActuationKind::Feedback && n.dt > 0.0 && n.dt.is_finite() && a.feedback.delay.is_finite() && a.feedback.delay >= 0.0 {
+        if a.kind == ActuationKind::Feedback
+            && n.dt > 0.0
+            && n.dt.is_finite()
+            && a.feedback.delay.is_finite()
+            && a.feedback.delay >= 0.0
+        {
             // The delay buffer holds one body shape per delay step.
             c.rule(
                 "actuation.feedback.delay",

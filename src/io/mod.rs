@@ -302,7 +302,10 @@ pub fn claim_unforced_dir(dir: &Path, command: &'static str, case: &str, owned: 
 /// file must not exist unless it is in a directory `plot` marked ([`claim_unforced_dir`]) or the drawn
 /// directory's `plots/` (`owned`), where swimfsi drew it before. Its folder is created if missing.
 pub fn claim_picture_file(file: &Path, command: &'static str, owned: bool) -> Result<(), OutputError> {
-    let dir = file.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let dir = file
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
     if file.is_dir() {
         return Err(OutputError::Foreign {
             path: file.to_path_buf(),
