@@ -224,10 +224,7 @@ pub fn case_id(case: &Case) -> String {
 
 /// [`run_case`] under outside control (a stop flag).
 pub fn run_case_with(case: &Case, options: &RunOptions, control: &RunControl) -> Result<RunSummary, RunError> {
-    let under_resolved = resolution_warnings(case);
-    if !under_resolved.is_empty() && !case.numerics.allow_under_resolved {
-        return Err(RunError::UnderResolved(under_resolved.join("\n")));
-    }
+    refuse_under_resolved(case)?;
     let out = &options.out;
     io::claim_output_dir(out, "run", &case_id(case), options.force)?;
     io::write_atomic(&out.join("case.toml"), case.to_toml_string().as_bytes())?;
@@ -579,6 +576,16 @@ pub fn resolution_warnings(case: &Case) -> Vec<String> {
         fmt_short(f),
         fmt_short(1.0 / (MIN_STEPS_PER_PERIOD * f))
     )]
+}
+
+/// [`resolution_warnings`] as a refusal, unless `numerics.allow_under_resolved`: what `run`, `check` and
+/// `sweep` (for every point, before the first runs) say before any work starts.
+pub fn refuse_under_resolved(case: &Case) -> Result<(), RunError> {
+    let warnings = resolution_warnings(case);
+    match warnings.is_empty() || case.numerics.allow_under_resolved {
+        true => Ok(()),
+        false => Err(RunError::UnderResolved(warnings.join("\n"))),
+    }
 }
 
 /// A number in at most 4 significant digits, for messages.

@@ -537,3 +537,26 @@ fn plot_animate_and_stability_never_write_among_files_they_did_not_write() {
     }
     assert!(d.join("pics/velocity.png").exists());
 }
+
+#[test]
+fn check_and_sweep_refuse_an_under_resolved_dt_before_any_work() {
+    let d = scratch("under-resolved-sweep");
+    let text = "[structure]\nelements = 6\n[numerics]\ndt = 0.05\nduration = 1.0\n[actuation.feedback]\ndelay = 0.6\n\
+                [analysis]\nwindow_steps = 20\n";
+    write(&d, "c.toml", text);
+    let o = swimfsi(&d, &["check", "c.toml"]);
+    assert!(!o.status.success(), "check accepted what run refuses");
+    assert!(stderr(&o).contains("numerics.dt = 0.05 s:"), "{}", stderr(&o));
+    // The second point's dt (0.05 s) gives 3 steps per period of the third mode; the first (0.005 s) 30.
+    let sweep = "[sweep]\n[[sweep.parameter]]\nkey = \"numerics.dt\"\nvalues = [0.005, 0.05]\n[case]\n\
+                 structure.elements = 6\nnumerics.duration = 1.0\nactuation.feedback.delay = 0.6\nanalysis.window_steps = 20\n";
+    write(&d, "s.toml", sweep);
+    let o = swimfsi(&d, &["sweep", "s.toml", "--out", "s", "--quiet"]);
+    assert!(!o.status.success(), "an under-resolved point ran");
+    let e = stderr(&o);
+    assert!(
+        e.contains("1 of the 2 points do not resolve") && e.contains("point 1 (numerics.dt = 0.05)"),
+        "{e}"
+    );
+    assert!(!d.join("s").exists(), "the sweep wrote before refusing");
+}

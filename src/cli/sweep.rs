@@ -36,6 +36,7 @@ pub fn run(a: Args<'_>) -> anyhow::Result<()> {
         None => std::thread::available_parallelism().map_or(1, |n| n.get()),
     };
     report_duplicates(&sweep);
+    refuse_under_resolved_points(&sweep)?;
     let distinct = sweep.distinct().len();
     if let Some((i, n)) = shard
         && sweep.shard(i, n).is_empty()
@@ -80,6 +81,33 @@ pub fn run(a: Args<'_>) -> anyhow::Result<()> {
             failed + failed_before,
             outcomes.len(),
             out.display()
+        );
+    }
+    Ok(())
+}
+
+/// Refuses a sweep with a point whose `numerics.dt` does not resolve its modes
+/// ([`crate::run::refuse_under_resolved`]) before any point runs, naming the first few.
+fn refuse_under_resolved_points(sweep: &Sweep) -> anyhow::Result<()> {
+    let refused: Vec<String> = sweep
+        .distinct()
+        .iter()
+        .filter_map(|p| {
+            let e = crate::run::refuse_under_resolved(&p.case).err()?;
+            let values: Vec<String> = sweep
+                .parameters
+                .iter()
+                .zip(&p.values)
+                .map(|(k, v)| format!("{} = {v}", k.key))
+                .collect();
+            Some(format!("point {} ({}): {e}", p.index, values.join(", ")))
+        })
+        .collect();
+    if let Some(first) = refused.first() {
+        bail!(
+            "{} of the {} points do not resolve their modes, the first: {first}",
+            refused.len(),
+            sweep.distinct().len()
         );
     }
     Ok(())
