@@ -96,31 +96,36 @@ fn names_a_key(message: &str, keys: &[String]) -> bool {
     })
 }
 
-fn check_cases(cases: u32) {
+/// Runs `cases` inputs of `inputs` (text and the keys it names) through `parse`: a panic fails the test (the
+/// runner catches it), and so does a refusal that names no key of the input.
+fn check(cases: u32, inputs: impl Strategy<Value = (String, Vec<String>)>, parse: impl Fn(&str) -> Result<(), String>) {
     let mut runner = TestRunner::new(Config {
         cases,
         failure_persistence: None,
         ..Config::default()
     });
     runner
-        .run(&case_text(keys()), |(text, names)| {
-            match Case::from_toml_str(&text, "generated") {
-                Ok(case) => {
-                    // What a run checks before it starts must not panic either.
-                    let _ = swimfsi::run::resolution_warnings(&case);
-                    let _ = case.total_steps();
-                }
-                Err(e) => {
-                    let m = e.to_string();
-                    prop_assert!(
-                        names_a_key(&m, &names),
-                        "refusal names no key of the input:\n{text}\n-> {m}"
-                    );
-                }
+        .run(&inputs, |(text, names)| {
+            if let Err(m) = parse(&text) {
+                prop_assert!(
+                    names_a_key(&m, &names),
+                    "refusal names no key of the input:\n{text}\n-> {m}"
+                );
             }
             Ok(())
         })
         .unwrap();
+}
+
+fn check_cases(cases: u32) {
+    check(cases, case_text(keys()), |text| {
+        let case = Case::from_toml_str(text, "generated").map_err(|e| e.to_string())?;
+        // What a run checks before it starts must not panic either (its refusal names numerics.dt, which
+        // the input need not have: not a parse refusal).
+        let _ = swimfsi::run::refuse_under_resolved(&case);
+        let _ = case.total_steps();
+        Ok(())
+    });
 }
 
 /// Keys a sweep may name: numeric case keys, the pseudo-keys, and a few that are not.
@@ -156,23 +161,13 @@ fn sweep_text(keys: Vec<(String, &'static str)>) -> impl Strategy<Value = (Strin
 }
 
 fn check_sweeps(cases: u32) {
-    let mut runner = TestRunner::new(Config {
-        cases,
-        failure_persistence: None,
-        ..Config::default()
+    check(cases, sweep_text(keys()), |text| {
+        let sweep = Sweep::from_toml_str(text, "generated", None).map_err(|e| e.to_string())?;
+        for p in sweep.distinct() {
+            let _ = swimfsi::run::refuse_under_resolved(&p.case);
+        }
+        Ok(())
     });
-    runner
-        .run(&sweep_text(keys()), |(text, names)| {
-            if let Err(e) = Sweep::from_toml_str(&text, "generated", None) {
-                let m = e.to_string();
-                prop_assert!(
-                    names_a_key(&m, &names),
-                    "refusal names no key of the input:\n{text}\n-> {m}"
-                );
-            }
-            Ok(())
-        })
-        .unwrap();
 }
 
 #[test]
