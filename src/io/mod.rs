@@ -136,13 +136,16 @@ pub fn owned_files(command: &str) -> &'static [&'static str] {
             "plots",
         ],
         "sweep" => &["results.csv", "sweep.json", "points", "plots"],
+        "onset" => &["onset.csv", "windows.csv", "onset.json", "plots"],
         _ => &[],
     }
 }
 
 /// Files that show a directory holds results: a markerless directory holding one of them was written by
 /// a swimfsi from before the marker.
-const RESULT_FILES: [&str; 7] = [
+const RESULT_FILES: [&str; 9] = [
+    "onset.csv",
+    "onset.json",
     "timeseries.csv",
     "timeseries.csv.partial",
     "summary.json",
