@@ -514,12 +514,12 @@ fn plot_animate_and_stability_never_write_among_files_they_did_not_write() {
     };
     refused(
         &["plot", "r", "--out", "mine"],
-        "--out mine: it holds 1 entries swimfsi did not write",
+        "--out mine: it holds a file or folder swimfsi did not write",
     );
     refused(&["plot", "r", "--out", "r2"], "holds the output of `swimfsi run`");
     refused(
         &["animate", "r", "--out", "mine.gif"],
-        "--out mine.gif: the file exists",
+        "--out mine.gif: the file exists and swimfsi did not write it here; remove it",
     );
     refused(
         &["stability", "--tau-max", "1", "--out", "r"],

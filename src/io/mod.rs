@@ -42,14 +42,15 @@ pub enum OutputError {
     NotOurs { path: PathBuf, command: &'static str },
     /// A picture's output directory holds files of someone else's, or a picture file is already there.
     #[error(
-        "--out {}: {what}, and `swimfsi {command}` would write beside or over them; give a new or empty \
-         directory (swimfsi never overwrites a file it did not write)",
+        "--out {}: {what}; {advice} (`swimfsi {command}` never writes over or among files it did not write)",
         path.display()
     )]
     Foreign {
         path: PathBuf,
         what: String,
         command: &'static str,
+        /// What to do instead.
+        advice: &'static str,
     },
     /// `--out` names something that is not a directory.
     #[error("--out {}: is a file, not a directory; give a directory (it is created if missing)", .0.display())]
@@ -291,8 +292,12 @@ pub fn claim_unforced_dir(dir: &Path, command: &'static str, case: &str, owned: 
             if others > 0 {
                 return Err(OutputError::Foreign {
                     path: dir.to_path_buf(),
-                    what: format!("it holds {others} entries swimfsi did not write"),
+                    what: match others {
+                        1 => "it holds a file or folder swimfsi did not write".to_string(),
+                        n => format!("it holds {n} files or folders swimfsi did not write"),
+                    },
                     command,
+                    advice: "give a new or empty directory",
                 });
             }
         }
@@ -314,14 +319,16 @@ pub fn claim_picture_file(file: &Path, command: &'static str, owned: bool) -> Re
             path: file.to_path_buf(),
             what: "it is a directory, not a file name".to_string(),
             command,
+            advice: "give the name of the file to write",
         });
     }
     let ours = owned || read_marker(dir).is_some_and(|m| m.command == "plot");
     if file.exists() && !ours {
         return Err(OutputError::Foreign {
             path: file.to_path_buf(),
-            what: "the file exists".to_string(),
+            what: "the file exists and swimfsi did not write it here".to_string(),
             command,
+            advice: "remove it or give another file name",
         });
     }
     fs::create_dir_all(dir).map_err(io_err(dir))

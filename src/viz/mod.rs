@@ -578,11 +578,7 @@ pub type LineColours = Vec<(f64, (u8, u8, u8))>;
 
 /// The chart of [`plot_sweep_curves`], and each line's value of the second swept parameter (0 when there is
 /// none) with its colour.
-pub fn sweep_curves_chart(
-    dir: &Path,
-    title: &str,
-    curves: &SweepCurves,
-) -> Result<(LineChart, LineColours), VizError> {
+pub fn sweep_curves_chart(dir: &Path, title: &str, curves: &SweepCurves) -> Result<(LineChart, LineColours), VizError> {
     let path = dir.join("results.csv");
     let table = Table::read(&path)?;
     let first = table.col("id", &path)? + 1;
