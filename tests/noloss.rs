@@ -560,3 +560,18 @@ fn check_and_sweep_refuse_an_under_resolved_dt_before_any_work() {
     );
     assert!(!d.join("s").exists(), "the sweep wrote before refusing");
 }
+
+#[test]
+fn a_missing_sweep_key_is_named_in_full() {
+    let d = scratch("missing-sweep-key");
+    write(&d, "s.toml", "[sweep]\n");
+    let e = stderr(&swimfsi(&d, &["sweep", "s.toml", "--out", "x"]));
+    assert!(
+        e.contains("s.toml: sweep.parameter: missing (see `swimfsi sweep --help`)"),
+        "{e}"
+    );
+    write(&d, "k.toml", "[sweep]\n[[sweep.parameter]]\nvalues = [1.0]\n");
+    let e = stderr(&swimfsi(&d, &["sweep", "k.toml", "--out", "x"]));
+    assert!(e.contains("sweep.parameter[0].key: missing"), "{e}");
+    assert!(!d.join("x").exists());
+}

@@ -167,9 +167,17 @@ impl Sweep {
         }
         let file: SweepFile = serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
             let message = e.inner().message().trim().to_string();
-            match e.path().to_string().as_str() {
-                "." => perr(message),
-                path => perr(format!("{path}: {message}")),
+            let path = e.path().to_string();
+            // serde names a missing field apart from its table: `sweep: missing field `parameter`` reads
+            // better as the key itself, `sweep.parameter: missing`.
+            let missing = message
+                .strip_prefix("missing field `")
+                .and_then(|m| m.strip_suffix('`'));
+            match (path.as_str(), missing) {
+                (".", Some(field)) => perr(format!("{field}: missing (see `swimfsi sweep --help`)")),
+                (path, Some(field)) => perr(format!("{path}.{field}: missing (see `swimfsi sweep --help`)")),
+                (".", None) => perr(message),
+                (path, None) => perr(format!("{path}: {message}")),
             }
         })?;
         let base_text = match &file.sweep.base {
