@@ -364,7 +364,12 @@ fn conclude(
                     "{} already holds results (found {found}); choose another out or pass force=True",
                     d.display()
                 )),
-                RunError::Setup(_) | RunError::Resume { .. } => PyValueError::new_err(e.to_string()),
+                RunError::Output(OutputError::OtherKind { forceable: true, .. }) => {
+                    PyFileExistsError::new_err(e.to_string().replace("--force", "force=True"))
+                }
+                RunError::Setup(_) | RunError::Resume { .. } | RunError::UnderResolved(_) => {
+                    PyValueError::new_err(e.to_string())
+                }
                 other => PyOSError::new_err(other.to_string()),
             });
         }

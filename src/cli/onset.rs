@@ -4,10 +4,9 @@
 
 use crate::Case;
 use crate::config::ActuationKind;
-use crate::io::prepare_output_dir;
 use crate::onset::{LinearModel, OnsetChart, OnsetSpec, delay_steps_of};
 use crate::viz::onset::write_onset;
-use anyhow::{Context, bail};
+use anyhow::bail;
 use std::path::PathBuf;
 
 /// Flags of `swimfsi onset`.
@@ -112,8 +111,7 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
         }
         other => anyhow::Error::from(other).context("the linear model of the straight body"),
     })?;
-    prepare_output_dir(&a.out, &["onset.csv", "windows.csv", "onset.json", "plots"], a.force)
-        .context("the output directory")?;
+    crate::io::claim_output_dir(&a.out, "onset", &crate::run::case_id(&case), a.force)?;
 
     let start = std::time::Instant::now();
     let wake = (a.speed > 0.0).then(|| model.wake_table(&case, a.speed, a.wake_panels));

@@ -7,8 +7,11 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
-pub fn run(case: Option<&Path>, out: PathBuf, force: bool, quiet: bool) -> anyhow::Result<()> {
-    let case = Case::load(case)?;
+pub fn run(case_path: Option<&Path>, out: PathBuf, force: bool, quiet: bool) -> anyhow::Result<()> {
+    let case = Case::load(case_path)?;
+    if let Some(input) = case_path {
+        refuse_overwriting_input(input, &out)?;
+    }
     let options = RunOptions {
         out: out.clone(),
         force,
@@ -22,6 +25,12 @@ pub fn run(case: Option<&Path>, out: PathBuf, force: bool, quiet: bool) -> anyho
             case.total_steps(),
             out.display()
         );
+    }
+    for w in crate::run::resolution_warnings(&case)
+        .iter()
+        .filter(|_| case.numerics.allow_under_resolved)
+    {
+        eprintln!("WARNING (numerics.allow_under_resolved = true): {w}");
     }
     let control = stop_on_signals()?;
     let s = run_case_with(&case, &options, &control)?;
@@ -54,6 +63,9 @@ fn stop_on_signals() -> anyhow::Result<RunControl> {
 }
 
 fn report(s: &RunSummary, out: &Path) {
+    for w in &s.warnings {
+        eprintln!("WARNING: {w}");
+    }
     println!(
         "V-bar = {:.5} m/s, f = {:.4} Hz (T/T1 = {:.3}), tail amplitude = {:.4} m, quasi-steady: {}, {} steps in {:.1} s, {:.2} coupling iterations per step",
         s.mean_velocity,
@@ -66,4 +78,25 @@ fn report(s: &RunSummary, out: &Path) {
         s.coupling_iterations_mean
     );
     println!("wrote {}/timeseries.csv, summary.json, case.toml", out.display());
+}
+
+/// A run writes its effective case to `OUT/case.toml`: refused, even with `--force`, when that is the case
+/// file given as input and not one a run wrote (the user's commented file would be replaced).
+fn refuse_overwriting_input(input: &Path, out: &Path) -> anyhow::Result<()> {
+    let target = out.join("case.toml");
+    let same = match (std::fs::canonicalize(input), std::fs::canonicalize(&target)) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => false,
+    };
+    // The effective case a run wrote (the marker says so) may be run again over itself: that is a restart.
+    let ours = crate::io::read_marker(out).is_some_and(|m| m.command == "run");
+    anyhow::ensure!(
+        !same || ours,
+        "--out {}: the run would write its effective case over your case file {} (a run writes OUT/case.toml); \
+         choose another --out, e.g. --out {}-run",
+        out.display(),
+        input.display(),
+        input.file_stem().map_or("case".into(), |s| s.to_string_lossy())
+    );
+    Ok(())
 }

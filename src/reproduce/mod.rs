@@ -62,8 +62,8 @@ fn preset(figure: Figure, quick: bool) -> Option<&'static str> {
     })
 }
 
-/// Runs the sweep preset of a swept figure into `out` (or, `finished_only`, none of its points) and returns
-/// the sweep.
+/// Runs the sweep preset of a swept figure into `out` (or, `finished_only`, none of its points); returns the
+/// sweep and how many of its points failed.
 fn run_preset(
     figure: Figure,
     out: &Path,
@@ -71,16 +71,25 @@ fn run_preset(
     jobs: usize,
     finished_only: bool,
     progress: Option<Arc<dyn SweepProgress>>,
-) -> anyhow::Result<Sweep> {
+) -> anyhow::Result<(Sweep, usize)> {
     let text = preset(figure, quick).expect("swept figures have presets");
     let sweep = Sweep::from_toml_str(text, &format!("{figure:?} preset"), None)?;
-    run_or_draw(figure, &sweep, out, jobs, finished_only, progress)?;
-    Ok(sweep)
+    let failed = run_or_draw(figure, &sweep, out, jobs, finished_only, progress)?;
+    Ok((sweep, failed))
 }
 
-/// Runs the missing points of `sweep` into `out`; or, `finished_only`, says how many are finished and what
-/// the rest would cost, and rebuilds `results.csv` from the finished ones, running none (to draw a sweep
-/// that is still running elsewhere).
+/// The error of a swept item drawn although `failed` of its points failed (a script must see it).
+fn failed_points(figure: Figure, out: &Path, failed: usize) -> anyhow::Error {
+    anyhow::anyhow!(
+        "{failed} points of the {figure:?} preset failed (status `failed` in {}/results.csv, the message in each \
+         point's error.txt); the item was drawn from the others",
+        out.display()
+    )
+}
+
+/// Runs the missing points of `sweep` into `out` and returns how many failed; or, `finished_only`, says how
+/// many are finished and what the rest would cost, and rebuilds `results.csv` from the finished ones,
+/// running none (to draw a sweep that is still running elsewhere; returns 0).
 fn run_or_draw(
     figure: Figure,
     sweep: &Sweep,
@@ -88,7 +97,7 @@ fn run_or_draw(
     jobs: usize,
     finished_only: bool,
     progress: Option<Arc<dyn SweepProgress>>,
-) -> anyhow::Result<()> {
+) -> anyhow::Result<usize> {
     let announce = ExpectedCost::new(figure, out, sweep, jobs, progress);
     if finished_only {
         let finished = sweep
@@ -111,7 +120,7 @@ fn run_or_draw(
             announce.estimate(left),
         );
         crate::sweep::collect(out)?;
-        return Ok(());
+        return Ok(0);
     }
     let options = SweepOptions {
         out: out.to_path_buf(),
@@ -120,8 +129,11 @@ fn run_or_draw(
         retry_failed: false,
         progress: Some(Arc::new(announce)),
     };
-    run_sweep(sweep, &options)?;
-    Ok(())
+    let failed = run_sweep(sweep, &options)?
+        .iter()
+        .filter(|(_, o)| matches!(o, crate::sweep::PointOutcome::Failed(_)))
+        .count();
+    Ok(failed)
 }
 
 /// CPU seconds per simulated second of the default case on one core, measured at commit 0bf8d3f over 60 s
@@ -244,6 +256,10 @@ pub fn reproduce(
             "--finished-only: {figure:?} is not a sweep; it applies to fig4, fig5, fig6a, fig6b, fig7 and sensitivity"
         );
     }
+    if matches!(figure, Figure::Table1 | Figure::Fig8) {
+        // The swept figures' directories are sweep directories ([`run_sweep`] claims them).
+        crate::io::claim_unforced_dir(out, "reproduce", &format!("{figure:?}").to_lowercase(), false)?;
+    }
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     match figure {
         Figure::Table1 => table1(out),
@@ -255,13 +271,20 @@ pub fn reproduce(
             Ok(String::new())
         }
         Figure::Fig4 => {
-            let sweep = run_preset(figure, out, quick, jobs, finished_only, progress)?;
-            fig4(&sweep, out)
+            let (sweep, failed) = run_preset(figure, out, quick, jobs, finished_only, progress)?;
+            let table = fig4(&sweep, out)?;
+            match failed {
+                0 => Ok(table),
+                n => {
+                    print!("{table}");
+                    Err(failed_points(figure, out, n))
+                }
+            }
         }
         Figure::WakeAccuracy => wake_accuracy::wake_accuracy(out, quick, jobs, progress),
         Figure::Sensitivity => sensitivity::sensitivity(out, quick, jobs, finished_only, progress),
         _ => {
-            let sweep = run_preset(figure, out, quick, jobs, finished_only, progress)?;
+            let (sweep, failed) = run_preset(figure, out, quick, jobs, finished_only, progress)?;
             let points = swept::label_points(&sweep, out)?;
             let f1 = Case::default().analysis.first_natural_frequency;
             let (y_column, y_label, x_label, x_scale) = match figure {
@@ -283,7 +306,10 @@ pub fn reproduce(
                 &curves,
                 &points,
             )?;
-            Ok(String::new())
+            match failed {
+                0 => Ok(String::new()),
+                n => Err(failed_points(figure, out, n)),
+            }
         }
     }
 }

@@ -56,6 +56,7 @@ pub(super) fn sensitivity(
     progress: Option<Arc<dyn SweepProgress>>,
 ) -> anyhow::Result<String> {
     let mut labelled: Vec<(Sweep, Vec<LabelledPoint>)> = Vec::new();
+    let mut failed = 0;
     for (name, _, preset) in VARIANTS {
         let sweep = Sweep::from_toml_str(
             &variant_text(preset, quick)?,
@@ -69,7 +70,7 @@ pub(super) fn sensitivity(
             labelled.push((sweep, Vec::new()));
             continue;
         }
-        super::run_or_draw(figure, &sweep, &dir, jobs, finished_only, progress.clone())?;
+        failed += super::run_or_draw(figure, &sweep, &dir, jobs, finished_only, progress.clone())?;
         let points = label_points(&sweep, &dir)?;
         labelled.push((sweep, points));
     }
@@ -126,7 +127,13 @@ pub(super) fn sensitivity(
     }
     crate::io::write_atomic(&out.join("sensitivity.csv"), csv.as_bytes())?;
     crate::io::write_atomic(&out.join("sensitivity.md"), md.as_bytes())?;
-    Ok(md)
+    match failed {
+        0 => Ok(md),
+        n => {
+            print!("{md}");
+            Err(super::failed_points(super::Figure::Sensitivity, out, n))
+        }
+    }
 }
 
 #[cfg(test)]
