@@ -18,11 +18,12 @@ use swimfsi::onset::wake::rightmost_with_wake;
 use swimfsi::onset::{LinearModel, delay_steps_of};
 use swimfsi::sim::Simulation;
 
-/// Tail displacement of the initial bend (m), unless `--amplitude` says otherwise. At 10 um the coupling
-/// iterations stall at their relative tolerance (the multipole sum's error does not shrink with the
-/// motion); at 1 mm the modes that grow at 0.4 1/s reach 30-50 mm within 10 s and saturate (the Fig. 2
-/// run's mode 1 does at 0.033 m), which pulls the fitted slope below the linear rate.
-const AMPLITUDE: f64 = 1e-4;
+/// Tail displacement of the initial bend (m), unless `--amplitude` says otherwise. Smaller bends cost far
+/// more: at 10 um the coupling iterations stalled at their relative tolerance (the multipole sum's error
+/// does not shrink with the motion), and a 0.1 mm run had not finished its 10 s after 5.3 CPU minutes,
+/// against about one for 1 mm. A 1 mm bend of a mode growing at 0.4 1/s saturates within 10 s (the Fig. 2
+/// run's mode 1 at 0.033 m), so the fit stops at [`LINEAR_LIMIT`].
+const AMPLITUDE: f64 = 1e-3;
 
 /// Tail deflection (m) beyond which a run is no longer fitted: well below the 0.033 m where the Fig. 2
 /// run's mode 1 saturates.

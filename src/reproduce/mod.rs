@@ -584,7 +584,34 @@ fn fig4(sweep: &Sweep, out: &Path) -> anyhow::Result<String> {
 
 #[cfg(test)]
 mod tests {
-    use super::refined_peak;
+    use super::{Figure, hours_or_minutes, refined_peak, reproduce};
+
+    /// `--finished-only` runs nothing: it refuses an item that is not a sweep, and a directory without a
+    /// finished point, saying so.
+    #[test]
+    fn finished_only_runs_nothing_and_says_why_it_cannot_draw() {
+        let out = std::env::temp_dir().join(format!("swimfsi-finished-only-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&out);
+        let e = reproduce(Figure::Fig2, &out, true, 1, true, None)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("--finished-only") && e.contains("not a sweep"), "{e}");
+        assert!(!out.exists(), "a refused item wrote {}", out.display());
+        let e = reproduce(Figure::Fig6a, &out, true, 1, true, None)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("--finished-only") && e.contains("no point"), "{e}");
+        assert!(!out.join("points").exists());
+        let _ = std::fs::remove_dir_all(&out);
+    }
+
+    #[test]
+    fn expected_times_read_in_minutes_then_hours() {
+        assert_eq!(hours_or_minutes(59.0), "1 min");
+        assert_eq!(hours_or_minutes(3600.0), "60 min");
+        assert_eq!(hours_or_minutes(7200.0), "2.0 h");
+        assert_eq!(hours_or_minutes(9.0 * 3600.0), "9.0 h");
+    }
 
     #[test]
     fn refined_peak_finds_the_vertex_of_a_parabola_on_an_uneven_grid() {
