@@ -176,8 +176,10 @@ def test_an_exception_in_the_callback_stops_the_run_and_is_raised():
 
 
 def test_ctrl_c_stops_the_run_cleanly_with_a_checkpoint(tmp_path):
-    # 5 s of swimming (4000 steps) interrupted after a fraction of a second of wall time.
-    case = swimfsi.Case({"numerics.duration": 5.0, "analysis.window_steps": 400})
+    # 60 s of swimming (48,000 steps, most of a CPU minute) interrupted after a fraction of a second of wall
+    # time: long enough that the signal cannot arrive after the run has ended, however late the timer fires
+    # on a loaded machine (a 5 s run, under a second since issue 17, once finished first).
+    case = swimfsi.Case({"numerics.duration": 60.0, "analysis.window_steps": 400})
     out = tmp_path / "interrupted"
     # SIGINT 0.2 s after step 200, while Rust steps with the GIL released: the signal check catches it.
     timer = threading.Timer(0.2, lambda: os.kill(os.getpid(), signal.SIGINT))
@@ -195,7 +197,7 @@ def test_ctrl_c_stops_the_run_cleanly_with_a_checkpoint(tmp_path):
     checkpoints = list((out / "checkpoints").glob("step-*.ckpt"))
     assert checkpoints
     step = int(checkpoints[0].stem.split("-")[1])
-    assert 200 < step < 4000
+    assert 200 < step < 48000
     assert not (out / "summary.json").exists()
 
 
