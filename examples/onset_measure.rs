@@ -6,10 +6,11 @@
 //! deformation (rigid motion removed by a least-squares fit of the nodes onto the straight body) is projected
 //! on the fluid-loaded modes, xi = Phi^T (M + M_A) dq ([`swimfsi::onset::LinearModel::modal_amplitudes`]);
 //! the growth rate of a mode is the least-squares slope of ln of the successive peaks of |xi_n| after
-//! max(1 s, 2 tau). Printed beside the linear predictions at rest and with the wake's share at the window's
-//! mean V_par. CPU-heavy (a run of the default case costs minutes of CPU per simulated 10 s while the body is
-//! nearly at rest): `cargo run --release --example onset_measure -- [--duration 10] [--damping 0.005,0.01]
-//! [--delays 0.5,0.63,0.85,1.15,1.4] [--modes 1,2] [--amplitude 1e-5] [CASE.toml]`.
+//! max(1 s, 2 tau), until the tail first deflects more than `LINEAR_LIMIT`. Printed beside the linear
+//! predictions at rest and with the wake's share at the window's mean V_par. CPU-heavy (a run of the default
+//! case, nearly at rest, costs about a CPU minute per simulated 8 s at 1 mm: 625 s for ten):
+//! `cargo run --release --example onset_measure -- [--duration 10] [--damping 0.005,0.01]
+//! [--delays 0.5,0.63,0.85,1.15,1.4] [--modes 1,2] [--amplitude 1e-3] [--linear-limit 5e-3] [CASE.toml]`.
 
 use anyhow::{Context, bail};
 use nalgebra::DVector;
@@ -25,8 +26,9 @@ use swimfsi::sim::Simulation;
 /// run's mode 1 at 0.033 m), so the fit stops at [`LINEAR_LIMIT`].
 const AMPLITUDE: f64 = 1e-3;
 
-/// Tail deflection (m) beyond which a run is no longer fitted: well below the 0.033 m where the Fig. 2
-/// run's mode 1 saturates.
+/// Tail deflection (m) beyond which a run is no longer fitted, unless `--linear-limit` says otherwise: well
+/// below the 0.033 m where the Fig. 2 run's mode 1 saturates, but half the 0.01 m tail amplitude of the
+/// mode-2 gait the runs end in.
 const LINEAR_LIMIT: f64 = 5e-3;
 
 fn list(text: &str, option: &str) -> anyhow::Result<Vec<f64>> {
@@ -93,6 +95,7 @@ fn main() -> anyhow::Result<()> {
     );
     let mut case = swimfsi::Case::default();
     let mut amplitude = AMPLITUDE;
+    let mut linear_limit = LINEAR_LIMIT;
     while let Some(a) = args.next() {
         let mut value = || args.next().with_context(|| format!("{a} needs a value"));
         match a.as_str() {
@@ -101,11 +104,15 @@ fn main() -> anyhow::Result<()> {
             "--delays" => delays = list(&value()?, "--delays")?,
             "--modes" => seeds = list(&value()?, "--modes")?,
             "--amplitude" => amplitude = value()?.parse().context("--amplitude: not a number")?,
+            "--linear-limit" => linear_limit = value()?.parse().context("--linear-limit: not a number")?,
             path => case = swimfsi::Case::from_file(std::path::Path::new(path))?,
         }
     }
     if !(duration > 0.0 && duration <= 20.0) {
         bail!("--duration {duration}: allowed: 0 < s <= 20 (simulated seconds)");
+    }
+    if !(linear_limit > amplitude && linear_limit <= 0.1) {
+        bail!("--linear-limit {linear_limit}: allowed: --amplitude < m <= 0.1 (tail deflection that ends the fit)");
     }
     if !(amplitude > 0.0 && amplitude <= 0.05) {
         bail!("--amplitude {amplitude}: allowed: 0 < m <= 0.05 (tail displacement of the initial bend)");
@@ -167,7 +174,7 @@ fn main() -> anyhow::Result<()> {
                     let th: Vec<f64> = (0..nn).map(|i| s.q[3 * i + 2]).collect();
                     let bend = deformation(&x, &y, &th, c.structure.length);
                     largest_tail = largest_tail.max(bend[3 * (nn - 1) + 1].abs());
-                    if largest_tail > LINEAR_LIMIT && until.is_infinite() {
+                    if largest_tail > linear_limit && until.is_infinite() {
                         until = obs.t;
                     }
                     let amps = model.modal_amplitudes(&bend);

@@ -112,12 +112,17 @@ fn run_or_draw(
             );
         }
         let left = sweep.points.len() - finished;
+        let rest = match left {
+            0 => "every point has finished".to_string(),
+            _ => format!(
+                "{left} not run (--finished-only), expected for them: {}",
+                announce.estimate(left)
+            ),
+        };
         eprintln!(
-            "{figure:?}: {finished} of {} points finished in {}, drawn; {left} not run (--finished-only), \
-             expected for them: {}.",
+            "{figure:?}: {finished} of {} points finished in {}, drawn; {rest}.",
             sweep.points.len(),
             out.display(),
-            announce.estimate(left),
         );
         crate::sweep::collect(out)?;
         return Ok(0);

@@ -93,7 +93,7 @@ pub(super) fn sensitivity(
     for (k, point) in base.points.iter().enumerate() {
         let tau = point.values[0];
         write!(csv, "{tau}")?;
-        write!(md, "| {tau} |")?;
+        write!(md, "| {tau:.4} |")?;
         for (sweep, points) in &labelled {
             let found = points.iter().find(|p| p.id == sweep.points[k].id);
             match found {
