@@ -7,8 +7,9 @@
 //! on the fluid-loaded modes, xi = Phi^T (M + M_A) dq ([`swimfsi::onset::LinearModel::modal_amplitudes`]);
 //! the growth rate of a mode is the least-squares slope of ln of the successive peaks of |xi_n| after
 //! max(1 s, 2 tau), until the tail first deflects more than `LINEAR_LIMIT`. Printed beside the linear
-//! predictions at rest and with the wake's share at the window's mean V_par. CPU-heavy (a run of the default
-//! case, nearly at rest, costs about a CPU minute per simulated 8 s at 1 mm: 625 s for ten):
+//! predictions at rest and with the wake's share at the window's mean V_par. CPU-heavy: a run of the default
+//! case, nearly at rest, costs one to two CPU minutes per simulated 8 s at 1 mm (625 s and 1,092 s for the
+//! ten runs of eta = 0.005 and 0.01 s):
 //! `cargo run --release --example onset_measure -- [--duration 10] [--damping 0.005,0.01]
 //! [--delays 0.5,0.63,0.85,1.15,1.4] [--modes 1,2] [--amplitude 1e-3] [--linear-limit 5e-3] [CASE.toml]`.
 

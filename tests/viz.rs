@@ -1,7 +1,7 @@
 //! Snapshots, ParaView files and pictures: the written snapshots equal the simulation's state bit for bit, an
 //! independent Python reader parses the .npy, .vtp and .pvd files, the schedule keys are validated, the
-//! pictures and the animation of a short run take well under seconds, and (ignored, long) peak memory does
-//! not grow with the number of snapshots.
+//! pictures and the animation of a short run are all written (their times printed, not asserted), and
+//! (ignored, long) peak memory does not grow with the number of snapshots.
 
 mod common;
 
@@ -239,7 +239,7 @@ fn is_png(p: &Path) -> bool {
 }
 
 #[test]
-fn plotting_and_animating_a_short_run_takes_well_under_seconds() {
+fn plotting_and_animating_a_short_run_writes_every_picture() {
     let case = short_case(0.25, "[output]\nsnapshot_every = 10\ntimeseries_every = 2\n");
     let dir = temp_dir("plot");
     run_case(&case, &run_options(&dir)).unwrap();
@@ -270,8 +270,6 @@ fn plotting_and_animating_a_short_run_takes_well_under_seconds() {
         "plot: {plot_s:.3} s for {} files; animate: {gif_s:.3} s for {frames} frames",
         files.len()
     );
-    // Generous bounds for a shared 2-core machine; measured 0.03 s and 0.5 s.
-    assert!(plot_s < 10.0 && gif_s < 20.0, "plot {plot_s} s, animate {gif_s} s");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

@@ -178,7 +178,7 @@ def test_an_exception_in_the_callback_stops_the_run_and_is_raised():
 def test_ctrl_c_stops_the_run_cleanly_with_a_checkpoint(tmp_path):
     # 60 s of swimming (48,000 steps, most of a CPU minute) interrupted after a fraction of a second of wall
     # time: long enough that the signal cannot arrive after the run has ended, however late the timer fires
-    # on a loaded machine (a 5 s run, under a second since issue 17, once finished first).
+    # on a loaded machine.
     case = swimfsi.Case({"numerics.duration": 60.0, "analysis.window_steps": 400})
     out = tmp_path / "interrupted"
     # SIGINT 0.2 s after step 200, while Rust steps with the GIL released: the signal check catches it.
@@ -188,11 +188,15 @@ def test_ctrl_c_stops_the_run_cleanly_with_a_checkpoint(tmp_path):
         if step == 200:
             timer.start()
 
+    # A process started in the background by a non-interactive shell (as a CI script may start this one)
+    # inherits SIGINT ignored, and Python then raises no KeyboardInterrupt: the test sets Python's own handler.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
         with pytest.raises(KeyboardInterrupt) as stopped:
             swimfsi.run(case, out=out, progress=False, callback=start_timer, callback_every=200)
     finally:
         timer.cancel()
+        signal.signal(signal.SIGINT, previous)
     assert str(out) in str(stopped.value)
     checkpoints = list((out / "checkpoints").glob("step-*.ckpt"))
     assert checkpoints

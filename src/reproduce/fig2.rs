@@ -40,7 +40,7 @@ pub fn fig2(out: &Path, quick: bool) -> anyhow::Result<String> {
         dir.join("summary.json").is_file() && Case::from_file(&dir.join("case.toml")).is_ok_and(|c| c == case);
     if !finished {
         eprintln!(
-            "fig2: running the default case for {} s with snapshots into {}: about {:.0} CPU s on one core",
+            "fig2: running the default case for {} s with snapshots into {}: at most about {:.0} CPU s on one core",
             case.numerics.duration,
             dir.display(),
             super::CPU_PER_SIMULATED_SECOND * case.numerics.duration

@@ -141,10 +141,11 @@ fn run_or_draw(
     Ok(failed)
 }
 
-/// CPU seconds per simulated second of the default case on one core, measured at commit 0bf8d3f over 60 s
-/// (53.7 s CPU; docs/reproduction.md, "Cost"). The swept figures' points cost about as much: same body, same
-/// resolution, a wake of similar size.
-const CPU_PER_SIMULATED_SECOND: f64 = 0.9;
+/// CPU seconds per simulated second of a swimmer point on one core: the mean of the six Fig. 6a landmarks
+/// of the sensitivity preset at the paper's resolution (45-138 s of CPU for 60 s each, mean 78 s; measured
+/// in issue 18's session). A point that stays nearly at rest costs the most: its wake stays by the body,
+/// out of reach of the coarsening. The default case alone takes 46 s for its 60 s.
+const CPU_PER_SIMULATED_SECOND: f64 = 1.3;
 
 /// Says, before a swept figure's first point runs, how many points it will run and their expected CPU time
 /// (from [`CPU_PER_SIMULATED_SECOND`]); forwards everything to the command line's progress.
@@ -208,8 +209,8 @@ impl ExpectedCost {
             )
         };
         format!(
-            "{span}, at most about {} of wall time {} at a time, from the default case's \
-             {CPU_PER_SIMULATED_SECOND} CPU s per simulated second measured on one core",
+            "{span}, at most about {} of wall time {} at a time, from {CPU_PER_SIMULATED_SECOND} CPU s per \
+             simulated second, the mean of the Fig. 6a landmarks on one core",
             hours_or_minutes(cpu_s(longest) / self.jobs.min(to_run.max(1)) as f64),
             self.jobs,
         )
