@@ -66,13 +66,18 @@ fn deformation(x: &[f64], y: &[f64], theta: &[f64], length: f64) -> DVector<f64>
     dq
 }
 
+/// The successive peaks of |xi| in [`from`, `until`] (s): (t (s), ln|xi|).
+fn peaks(t: &[f64], xi: &[f64], from: f64, until: f64) -> Vec<(f64, f64)> {
+    (1..xi.len() - 1)
+        .filter(|&k| t[k] >= from && t[k] <= until && xi[k].abs() >= xi[k - 1].abs() && xi[k].abs() > xi[k + 1].abs())
+        .map(|k| (t[k], xi[k].abs().ln()))
+        .collect()
+}
+
 /// Least-squares slope of ln|xi| at its successive peaks in [`from`, `until`] (s); None with fewer than 4
 /// peaks.
 fn peak_growth(t: &[f64], xi: &[f64], from: f64, until: f64) -> Option<f64> {
-    let pts: Vec<(f64, f64)> = (1..xi.len() - 1)
-        .filter(|&k| t[k] >= from && t[k] <= until && xi[k].abs() >= xi[k - 1].abs() && xi[k].abs() > xi[k + 1].abs())
-        .map(|k| (t[k], xi[k].abs().ln()))
-        .collect();
+    let pts = peaks(t, xi, from, until);
     if pts.len() < 4 {
         return None;
     }
@@ -84,6 +89,14 @@ fn peak_growth(t: &[f64], xi: &[f64], from: f64, until: f64) -> Option<f64> {
     let num: f64 = pts.iter().map(|p| (p.0 - mt) * (p.1 - ml)).sum();
     let den: f64 = pts.iter().map(|p| (p.0 - mt).powi(2)).sum();
     Some(num / den)
+}
+
+/// The oscillation's frequency (Hz) from the peaks of |xi| in [`from`, `until`] (s), two per period; None
+/// with fewer than 4 peaks.
+fn peak_frequency(t: &[f64], xi: &[f64], from: f64, until: f64) -> Option<f64> {
+    let pts = peaks(t, xi, from, until);
+    let (first, last) = (pts.first()?, pts.last()?);
+    (pts.len() >= 4).then(|| (pts.len() - 1) as f64 / (2.0 * (last.0 - first.0)))
 }
 
 fn main() -> anyhow::Result<()> {
@@ -120,7 +133,7 @@ fn main() -> anyhow::Result<()> {
     }
     let f1 = case.analysis.first_natural_frequency;
     println!(
-        "eta,tau_over_t1,tau_steps,seeded_mode,mode,measured_per_s,predicted_per_s,mean_v_par,predicted_wake_per_s,largest_tail_m,fitted_until_s"
+        "eta,tau_over_t1,tau_steps,seeded_mode,mode,measured_per_s,predicted_per_s,mean_v_par,predicted_wake_per_s,largest_tail_m,fitted_until_s,measured_hz,predicted_hz"
     );
     for &eta in &etas {
         for &tau_over_t1 in &delays {
@@ -195,12 +208,14 @@ fn main() -> anyhow::Result<()> {
                     let measured = peak_growth(&t, &xi[n], from, until);
                     let fmt = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v:.4}"));
                     println!(
-                        "{eta},{tau_over_t1},{steps},{seed},{},{},{},{mean_v:.4},{},{largest_tail:.2e},{:.2}",
+                        "{eta},{tau_over_t1},{steps},{seed},{},{},{},{mean_v:.4},{},{largest_tail:.2e},{:.2},{},{}",
                         n + 1,
                         fmt(measured),
                         fmt(dry[n].map(|r| r.growth_rate())),
                         fmt(wet.as_ref().map_or(dry[n], |w| w[n]).map(|r| r.growth_rate())),
-                        until.min(duration)
+                        until.min(duration),
+                        fmt(peak_frequency(&t, &xi[n], from, until)),
+                        fmt(dry[n].map(|r| r.frequency_hz())),
                     );
                 }
             }
