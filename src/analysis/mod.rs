@@ -1,7 +1,7 @@
-//! Analysis of a run: the body frame and swimming velocity (the crate docs' conventions), and window
-//! statistics by FFT (mean forward velocity, dominant frequency, amplitude), and the tests of the
-//! quasi-steady stopping rule (`stopping.rs`); [`labels`] says which mode a finished run swims in. Reused by `run` and by sweeps; [`compare`] measures how far
-//! one run is from another on them.
+//! Analysis of a run: the body frame and swimming velocity (the crate docs' conventions), window statistics
+//! by FFT (mean forward velocity, dominant frequency, amplitude) and the tests of the quasi-steady stopping
+//! rule (`stopping.rs`), reused by `run` and by sweeps; [`compare`] measures how far one run is from another
+//! on them, and [`labels`] says which mode a finished run swims in.
 
 pub mod compare;
 pub mod labels;
