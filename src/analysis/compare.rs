@@ -235,9 +235,8 @@ impl Default for AccuracyCriteria {
             gait_window_s: [6.9, 12.0],
             gait_tolerance: 0.005,
             late: Some(LateCriteria {
-                // 256 samples of 10 ms: 2.5 periods of mode 1 (about 1.1 Hz), 0.39 Hz bins.
-                takeover_window_s: 2.56,
-                takeover_step_s: 0.1,
+                takeover_window_s: super::labels::TAKEOVER_WINDOW_S,
+                takeover_step_s: super::labels::TAKEOVER_STEP_S,
                 takeover_tolerance_s: 1.5,
                 // The paper's 2^14 steps of 1.25 ms.
                 final_window_s: 20.48,

@@ -18,8 +18,9 @@ use super::compare::SampledRun;
 /// states no threshold; this one is a choice, and `labels.csv` keeps V-bar beside the label.
 pub const SWIMMING_SPEED: f64 = 0.01;
 
-/// Length of the takeover's sliding window (s): 2.5 periods of mode 1 at about 1.1 Hz (the window of the
-/// wake-accuracy check, [`super::compare::LateCriteria`]).
+/// Length of the takeover's sliding window (s), also the wake-accuracy check's
+/// ([`super::compare::LateCriteria`]): 256 samples of 10 ms, about three periods of mode 1 (1.1-1.16 Hz),
+/// 0.39 Hz frequency bins.
 pub const TAKEOVER_WINDOW_S: f64 = 2.56;
 
 /// Step of the takeover's sliding window (s).
