@@ -7,7 +7,10 @@
 //! 1. solve the beam with the fluid load F_k of the last fluid solve and the extra inertia
 //!    M_add (a_{k+1} - a_k), where a_k is the acceleration that load belongs to;
 //! 2. solve the fluid for the new trial motion, giving F_{k+1};
-//! 3. stop when the accelerations agree: |a_{k+1} - a_k| <= tol (|a_{k+1}| + a_scale).
+//! 3. stop when the accelerations agree: |a_{k+1} - a_k| <= tol (|a_{k+1}| + a_scale); or, once the
+//!    iterations are spent, when the change is within [`NOISE_FLOOR_MARGIN`] times the acceleration the
+//!    structural Newton tolerance leaves unresolved (a body nearly at rest, whose relative tolerance asks
+//!    for less than that).
 //!
 //! At convergence a_{k+1} = a_k, the extra term vanishes and the result is the coupled solution: M_add only
 //! changes the path, so converged results do not depend on it. Without it (`use_added_mass = false`) this is
@@ -201,7 +204,16 @@ pub struct CoupledStep {
     pub residual: f64,
     /// Total structural Newton iterations over the coupling iterations.
     pub newton_iterations: usize,
+    /// Whether the step used every iteration allowed and was accepted with its acceleration change above
+    /// the tolerance but within [`NOISE_FLOOR_MARGIN`] times what the structural solves resolve.
+    pub at_noise_floor: bool,
 }
+
+/// How many times the acceleration a structural solve leaves unresolved
+/// ([`crate::beam::StepReport::acceleration_resolution`]) the last iteration's change of the accelerations
+/// may be, once the iterations are spent, for the step to be accepted at the structure's noise floor: the
+/// change mixes two solves' errors, each bounded only to within the nodal added mass.
+pub const NOISE_FLOOR_MARGIN: f64 = 10.0;
 
 impl Coupler {
     /// Scratch for a body of `nodes` nodes, iterating with [`InterfaceAcceleration::QuasiNewton`]; the
@@ -278,6 +290,8 @@ impl Coupler {
         self.quasi_newton.clear();
         let mut report = CoupledStep::default();
         let mut previous_residual = f64::INFINITY;
+        // The largest acceleration (m/s^2) the structural solves of this step left unresolved.
+        let mut resolution = 0.0f64;
         loop {
             report.iterations += 1;
             self.add_drag(body);
@@ -286,6 +300,7 @@ impl Coupler {
             let s = beam.solve_step(dt, &loads)?;
             self.structure_time.stop(timed);
             report.newton_iterations += s.newton_iterations;
+            resolution = resolution.max(s.acceleration_resolution);
 
             let trial = beam.trial();
             interface_of(&trial.a, &mut self.answer);
@@ -326,6 +341,13 @@ impl Coupler {
 
             if last {
                 if report.residual <= self.params.tolerance {
+                    return Ok(report);
+                }
+                // Near rest the tolerance can ask for less than the structure resolves: the iterations then
+                // stall at the Newton tolerance's noise. Such a step is as converged as the structure can make
+                // it; anything else that did not settle is a failure.
+                if report.iterations >= self.params.max_iterations && change <= NOISE_FLOOR_MARGIN * resolution {
+                    report.at_noise_floor = true;
                     return Ok(report);
                 }
                 return Err(CouplingError::NotConverged {

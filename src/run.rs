@@ -36,6 +36,7 @@ use crate::analysis::{
 use crate::checkpoint::{self, CheckpointError};
 use crate::config::StopRule;
 use crate::cost::{StepCost, run_cpu_time};
+use crate::coupling::NOISE_FLOOR_MARGIN;
 use crate::io::CsvPosition;
 use crate::io::snapshot::SnapshotRecorder;
 use crate::io::{self, CsvWriter, OutputError};
@@ -463,6 +464,15 @@ fn drive(
             fmt_short(window as f64 * case.numerics.dt),
             fmt_short(window_periods),
             fmt_short(w.frequency_hz)
+        ));
+    }
+    if tally.iterations_max >= case.numerics.coupling_max_iterations {
+        warnings.push(format!(
+            "some steps took all numerics.coupling_max_iterations = {} coupling iterations: such a step either \
+             met numerics.coupling_tolerance at the last one or was accepted at the structure's noise floor (its \
+             change of the accelerations within {NOISE_FLOOR_MARGIN} times what the structural Newton tolerance \
+             resolves, the body nearly at rest)",
+            case.numerics.coupling_max_iterations
         ));
     }
     let summary = RunSummary {

@@ -1,7 +1,8 @@
 //! The coupling's interface quasi-Newton acceleration (issue 17): from the same state of the default swimmer,
 //! one coupled step solved by the accelerated iterations and by the plain fixed-point loop lands on the same
 //! solution, the fixed point computed here by the plain loop at a tolerance 10^5 times tighter, and the
-//! accelerated iterations need fewer fluid solves.
+//! accelerated iterations need fewer fluid solves; and a tolerance below what the structure resolves is met at
+//! its noise floor, while iterations cut short still fail.
 
 use swimfsi::Case;
 use swimfsi::actuation::{Actuator, CaseActuator, Shape};
@@ -164,5 +165,77 @@ fn accelerated_coupling_converges_to_the_plain_loops_solution_in_fewer_iteration
         "quasi-Newton {} iterations against {}",
         totals.1,
         totals.0
+    );
+}
+
+/// A coupling tolerance far below what the structural Newton tolerance resolves (1e-15 relative, where the
+/// structure resolves about 1e-8) cannot be met; once its iterations are spent the step is accepted at the
+/// structure's noise floor, and that answer is the fixed point's within the default tolerance, as a
+/// converged step is. The default coupler on the same step converges without it.
+#[test]
+fn a_tolerance_below_the_structures_resolution_is_met_at_its_noise_floor() {
+    let case = Case::default();
+    let nodes = Beam::from_case(&case).unwrap().nodes();
+    let params = coupling_params(&case, true);
+    let mut fixed_point = Coupler::with_acceleration(
+        swimfsi::coupling::CouplingParams {
+            tolerance: 1e-5 * params.tolerance,
+            max_iterations: 200,
+            ..params
+        },
+        nodes,
+        InterfaceAcceleration::None,
+    );
+    let too_tight = swimfsi::coupling::CouplingParams {
+        tolerance: 1e-15,
+        max_iterations: 20,
+        ..params
+    };
+    let mut swimmer = Swimmer::new(&case);
+    while swimmer.step < 200 {
+        swimmer.advance();
+    }
+    let carried = swimmer.coupler.state();
+    let (exact, _) = swimmer.solve_next_with(&mut fixed_point, &carried);
+    let (a, report) = swimmer.solve_next_with(&mut Coupler::new(too_tight, nodes), &carried);
+    let (_, default_report) = swimmer.solve_next_with(&mut Coupler::new(params, nodes), &carried);
+    let error = relative_difference(&a, &exact);
+    eprintln!(
+        "tolerance 1e-15: {} iterations, residual {:.2e}, at the noise floor: {}; error {error:.2e}",
+        report.iterations, report.residual, report.at_noise_floor
+    );
+    assert!(report.at_noise_floor && report.iterations == 20);
+    assert!(report.residual > too_tight.tolerance);
+    assert!(
+        error <= params.tolerance,
+        "noise-floor answer {error:e} off the fixed point"
+    );
+    assert!(!default_report.at_noise_floor && default_report.iterations < params.max_iterations);
+}
+
+/// The noise floor does not excuse iterations cut short: two iterations leave a change far above what the
+/// structure resolves, and the step fails.
+#[test]
+fn a_step_cut_short_still_fails() {
+    let case = Case::default();
+    let nodes = Beam::from_case(&case).unwrap().nodes();
+    let params = swimfsi::coupling::CouplingParams {
+        max_iterations: 2,
+        ..coupling_params(&case, true)
+    };
+    let mut swimmer = Swimmer::new(&case);
+    while swimmer.step < 200 {
+        swimmer.advance();
+    }
+    swimmer.actuate();
+    let t_new = (swimmer.step + 1) as f64 * case.numerics.dt;
+    let (beam, fluid, body) = (&mut swimmer.beam, &mut swimmer.fluid, &mut swimmer.body);
+    let result = Coupler::new(params, nodes).step(beam, fluid, body, t_new, case.numerics.dt, &swimmer.moment, None);
+    assert!(
+        matches!(
+            result,
+            Err(swimfsi::coupling::CouplingError::NotConverged { iterations: 2, .. })
+        ),
+        "{result:?}"
     );
 }

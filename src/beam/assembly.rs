@@ -144,6 +144,7 @@ impl Beam {
             mmax = mmax.max(loads.active_moment[i].abs());
         }
         let fs = p.bending_stiffness / (p.length * p.length) + lf * (fmax + mmax / p.length);
+        self.ws.force_scale = fs;
         let first = if loads.head.is_some() { 1 } else { 0 };
         let mut res: f64 = 0.0;
         for node in first..nn {

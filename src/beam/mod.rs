@@ -134,6 +134,8 @@ struct Workspace {
     /// of that change (N), both in the interface layout (x, y of each node).
     interface_change: DVector<f64>,
     interface_force: DVector<f64>,
+    /// The force scale F of the last residual's norm (N per unit span; [`StepReport::residual`]).
+    force_scale: f64,
 }
 
 /// The structural solver: parameters, committed and trial states, workspace.
@@ -204,6 +206,7 @@ impl Beam {
                 start: DVector::zeros(n),
                 interface_change: DVector::zeros(2 * params.nodes()),
                 interface_force: DVector::zeros(2 * params.nodes()),
+                force_scale: 0.0,
             },
             params,
         })
@@ -242,6 +245,11 @@ impl Beam {
     /// The diagonal lumped mass matrix (see [`BeamParams::lumped_mass`]).
     pub fn mass(&self) -> &DVector<f64> {
         &self.mass
+    }
+
+    /// The smallest translational lumped mass of a node (kg per unit span; an end node's half element).
+    fn smallest_nodal_mass(&self) -> f64 {
+        self.mass.iter().step_by(3).fold(f64::INFINITY, |m, &v| m.min(v))
     }
 
     /// Replaces the committed state (and the trial).

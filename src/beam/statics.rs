@@ -21,6 +21,7 @@ impl Beam {
         let mut report = StepReport {
             newton_iterations: 0,
             residual: 0.0,
+            acceleration_resolution: 0.0,
         };
         for k in 1..=inc {
             let eval = Eval {

@@ -14,6 +14,10 @@ pub struct StepReport {
     /// Final scaled residual: max over DOFs of |R_i| / F (translations) and |R_i| / (F L) (rotations), with
     /// F = EI / L^2 + max |nodal force| + max |M_a| / L (dimensionless).
     pub residual: f64,
+    /// The nodal acceleration that final residual leaves unresolved: its force, residual x F, over the
+    /// smallest translational nodal mass (m/s^2); an upper bound, the fluid's added mass left out. Zero for a
+    /// static solve.
+    pub acceleration_resolution: f64,
 }
 
 /// Halvings of a Newton correction that raised the residual, at most, before it is taken as it is.
@@ -190,6 +194,7 @@ impl Beam {
                 return Ok(StepReport {
                     newton_iterations: it,
                     residual: res,
+                    acceleration_resolution: res * self.ws.force_scale / self.smallest_nodal_mass(),
                 });
             }
             if it >= max_it {
