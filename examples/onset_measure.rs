@@ -18,7 +18,7 @@
 //! ten runs of eta = 0.005 and 0.01 s, without the calibration's four):
 //! `cargo run --release --example onset_measure -- [--duration 10] [--damping 0.005,0.01]
 //! [--delays 0.5,0.63,0.85,1.15,1.4] [--modes 1,2] [--amplitude 1e-3] [--linear-limit 5e-3] [--no-calibration]
-//! [--trace DIR] [CASE.toml]`.
+//! [--passive-only] [--trace DIR] [CASE.toml]`.
 
 use anyhow::{Context, bail};
 use nalgebra::DVector;
@@ -225,6 +225,7 @@ fn main() -> anyhow::Result<()> {
     let mut amplitude = AMPLITUDE;
     let mut linear_limit = LINEAR_LIMIT;
     let mut calibrate = true;
+    let mut passive_only = false;
     let mut trace: Option<std::path::PathBuf> = None;
     while let Some(a) = args.next() {
         let mut value = || args.next().with_context(|| format!("{a} needs a value"));
@@ -236,6 +237,7 @@ fn main() -> anyhow::Result<()> {
             "--amplitude" => amplitude = value()?.parse().context("--amplitude: not a number")?,
             "--linear-limit" => linear_limit = value()?.parse().context("--linear-limit: not a number")?,
             "--no-calibration" => calibrate = false,
+            "--passive-only" => passive_only = true,
             "--trace" => trace = Some(std::path::PathBuf::from(value()?)),
             path => case = swimfsi::Case::from_file(std::path::Path::new(path))?,
         }
@@ -277,6 +279,14 @@ fn main() -> anyhow::Result<()> {
             } else {
                 None
             };
+            if passive_only {
+                let fmt_pair = |p: Option<(f64, f64)>| p.map_or(",".to_string(), |(g, f)| format!("{g:.4},{f:.4}"));
+                eprintln!(
+                    "eta = {eta} s, mode {seed} without the feedback: growth (1/s), frequency (Hz) = {}",
+                    fmt_pair(passive)
+                );
+                continue;
+            }
             for &tau_over_t1 in &delays {
                 let mut c = base.clone();
                 let steps = delay_steps_of(tau_over_t1, f1, c.numerics.dt);

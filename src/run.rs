@@ -298,6 +298,8 @@ pub fn resume_run(options: &RunOptions, control: &RunControl) -> Result<RunSumma
                 if let Some(progress) = &options.progress {
                     progress.resumed(dir, sim.steps(), case.total_steps(), path);
                 }
+                // A failure after this checkpoint (of a swimfsi since fixed) is superseded by this segment.
+                let _ = std::fs::remove_file(dir.join("failure.json"));
                 return drive(&case, options, control, sim, recorder, SnapshotRecorder::none(), tally);
             }
             Err(e) => refused.push(e.to_string()),

@@ -575,3 +575,35 @@ fn a_missing_sweep_key_is_named_in_full() {
     assert!(e.contains("sweep.parameter[0].key: missing"), "{e}");
     assert!(!d.join("x").exists());
 }
+
+#[test]
+fn reproduce_onset_charts_the_papers_grid_and_rewrites_only_its_own_files() {
+    let d = scratch("reproduce-onset");
+    write(&d, "case.toml", SHORT_RUN);
+    let o = swimfsi(&d, &["run", "case.toml", "--out", "r", "--quiet"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    // Twice into one directory: the second rewrites what the first wrote.
+    for _ in 0..2 {
+        let o = swimfsi(&d, &["reproduce", "onset", "--quick", "--out", "onset"]);
+        assert!(o.status.success(), "{}", stderr(&o));
+    }
+    let csv = std::fs::read_to_string(d.join("onset/onset.csv")).unwrap();
+    let rows: Vec<Vec<&str>> = csv.lines().skip(1).map(|l| l.split(',').collect()).collect();
+    // 3 dampings x 5 gains x 60 delays (0.05 to 3 in 0.05) x 4 modes.
+    assert_eq!(rows.len(), 3 * 5 * 60 * 4);
+    let distinct = |column: usize| {
+        let mut v: Vec<f64> = rows.iter().map(|r| r[column].parse().unwrap()).collect();
+        v.sort_by(f64::total_cmp);
+        v.dedup();
+        v
+    };
+    assert_eq!(distinct(0), [0.005, 0.01, 0.02]);
+    assert_eq!(distinct(1), [2.5, 3.25, 5.0, 6.25, 7.5]);
+    assert!(d.join("onset/windows.csv").exists() && d.join("onset/plots/growth_eta0p005_chi7p5.png").exists());
+    let o = swimfsi(&d, &["reproduce", "onset", "--quick", "--out", "r"]);
+    assert!(
+        !o.status.success() && stderr(&o).contains("holds the output of `swimfsi run`"),
+        "{}",
+        stderr(&o)
+    );
+}

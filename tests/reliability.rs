@@ -214,8 +214,12 @@ fn sigterm_checkpoints_and_resume_is_bit_identical() {
     assert!(!out.join("summary.json").exists());
     let step = newest_checkpoint(&out).unwrap();
     assert!(e.contains(&format!("interrupted at step {step} of 640")), "{e}");
+    // The diagnostics of a segment that failed after that checkpoint (a swimfsi since fixed, say) do not
+    // outlive a resume that carries on past it.
+    std::fs::write(out.join("failure.json"), "{}").unwrap();
     let o = run(&["run", "--resume", out.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
+    assert!(!out.join("failure.json").exists(), "a stale failure.json beside the finished run");
     assert_same_outputs(reference(), &out);
     // A finished run is not resumed again.
     let o = run(&["run", "--resume", out.to_str().unwrap()]);

@@ -5,7 +5,7 @@ mod check;
 mod fluid;
 mod init;
 mod modes;
-mod onset;
+pub mod onset;
 mod plot;
 mod progress;
 mod run;

@@ -79,6 +79,14 @@ fn check_list(option: &str, values: &[f64], rule: &str, ok: impl Fn(f64) -> bool
 }
 
 pub fn run(a: &Args) -> anyhow::Result<()> {
+    run_claimed(a, |case| {
+        crate::io::claim_output_dir(&a.out, "onset", &crate::run::case_id(case), a.force)
+    })
+}
+
+/// `swimfsi onset` with `claim` in place of its own claim of `--out` (made once every option is checked):
+/// `reproduce onset` has claimed the directory already, for the figures' contract.
+pub fn run_claimed(a: &Args, claim: impl FnOnce(&Case) -> Result<(), crate::io::OutputError>) -> anyhow::Result<()> {
     let case = Case::load(a.case.as_deref())?;
     if case.actuation.kind == ActuationKind::Heave {
         bail!(
@@ -111,7 +119,7 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
         }
         other => anyhow::Error::from(other).context("the linear model of the straight body"),
     })?;
-    crate::io::claim_output_dir(&a.out, "onset", &crate::run::case_id(&case), a.force)?;
+    claim(&case)?;
 
     let start = std::time::Instant::now();
     let wake = (a.speed > 0.0).then(|| model.wake_table(&case, a.speed, a.wake_panels));

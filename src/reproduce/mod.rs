@@ -41,6 +41,9 @@ pub enum Figure {
     Fig7,
     /// Fig. 8: stability chart of the reduced model.
     Fig8,
+    /// The linear stability of the full model (`swimfsi onset`) over the paper's Fig. 6 grid: gains 2.5,
+    /// 3.25, 5, 6.25, 7.5 N m^2 at dampings 0.005, 0.01, 0.02 s, tau/T1 = 0.02 to 3 (quick: in steps of 0.05).
+    Onset,
     /// The Fig. 6a landmarks at the paper's resolution, with 40 elements and with dt halved: sensitivity.csv, .md.
     Sensitivity,
     /// The default case against the preset reference_wake (the wake before issue 17): accuracy.json, .md.
@@ -103,7 +106,7 @@ fn run_or_draw(
         let finished = sweep
             .points
             .iter()
-            .filter(|p| out.join("points").join(&p.id).join("summary.json").is_file())
+            .filter(|p| crate::sweep::is_finished(out, p))
             .count();
         if finished == 0 {
             bail!(
@@ -262,7 +265,7 @@ pub fn reproduce(
             "--finished-only: {figure:?} is not a sweep; it applies to fig4, fig5, fig6a, fig6b, fig7 and sensitivity"
         );
     }
-    if matches!(figure, Figure::Table1 | Figure::Fig8) {
+    if matches!(figure, Figure::Table1 | Figure::Fig8 | Figure::Onset) {
         // The swept figures' directories are sweep directories ([`run_sweep`] claims them).
         crate::io::claim_unforced_dir(out, "reproduce", &format!("{figure:?}").to_lowercase(), false)?;
     }
@@ -288,6 +291,21 @@ pub fn reproduce(
             }
         }
         Figure::WakeAccuracy => wake_accuracy::wake_accuracy(out, quick, jobs, progress),
+        Figure::Onset => {
+            let args = crate::cli::onset::Args {
+                case: None,
+                out: out.to_path_buf(),
+                tau_over_t1: if quick { "0.05:3:0.05" } else { "0.02:3:0.01" }.to_string(),
+                gain: Some(vec![2.5, 3.25, 5.0, 6.25, 7.5]),
+                damping: Some(vec![0.005, 0.01, 0.02]),
+                modes: 4,
+                speed: 0.0,
+                wake_panels: 100,
+                force: false,
+            };
+            crate::cli::onset::run_claimed(&args, |_| Ok(()))?;
+            Ok(String::new())
+        }
         Figure::Sensitivity => sensitivity::sensitivity(out, quick, jobs, finished_only, progress),
         _ => {
             let (sweep, failed) = run_preset(figure, out, quick, jobs, finished_only, progress)?;

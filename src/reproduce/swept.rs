@@ -67,10 +67,10 @@ pub fn label_points(sweep: &Sweep, out: &Path) -> anyhow::Result<Vec<LabelledPoi
     let mut natural = NaturalFrequencies(Vec::new());
     let mut points = Vec::new();
     for p in &sweep.points {
-        let dir = out.join("points").join(&p.id);
-        if !dir.join("summary.json").is_file() {
+        if !crate::sweep::is_finished(out, p) {
             continue;
         }
+        let dir = crate::sweep::point_dir(out, p);
         let (series, summary) = super::load_run(&dir, f64::INFINITY)?;
         let number = |k: &str| summary[k].as_f64().unwrap_or(f64::NAN);
         let labels = label_run(

@@ -182,13 +182,18 @@ fn claim_sweep_dir(dir: &Path, sweep: &Sweep) -> Result<(), OutputError> {
 /// The list of a sweep directory's resolved points.
 const SWEEP_FILE: &str = "sweep.json";
 
-fn point_dir(out: &Path, p: &Point) -> PathBuf {
+/// Where point `p` of a sweep into `out` runs: `out/points/<id>`.
+pub fn point_dir(out: &Path, p: &Point) -> PathBuf {
     out.join("points").join(&p.id)
 }
 
+/// Whether point `p` of a sweep into `out` has finished: its `summary.json` exists.
+pub fn is_finished(out: &Path, p: &Point) -> bool {
+    point_dir(out, p).join("summary.json").is_file()
+}
+
 fn needs_run(out: &Path, p: &Point, retry_failed: bool) -> bool {
-    let d = point_dir(out, p);
-    !(d.join("summary.json").exists() || (!retry_failed && d.join("error.txt").exists()))
+    !(is_finished(out, p) || (!retry_failed && point_dir(out, p).join("error.txt").exists()))
 }
 
 fn run_point(out: &Path, p: &Point, keys: &[String]) -> PointOutcome {
