@@ -73,11 +73,23 @@ fn deformation(x: &[f64], y: &[f64], theta: &[f64], length: f64) -> DVector<f64>
     dq
 }
 
-/// The successive peaks of |xi| in [`from`, `until`] (s): (t (s), ln|xi|).
+/// How far below the largest peak before it a peak of a decaying mode may fall and still be fitted: the
+/// modes not seeded start at up to a tenth of the seeded one and leak back into its projection at a few
+/// per cent of theirs, so below a hundredth the peaks are the leakage's (mode 2 without the feedback decays
+/// cleanly at about 1.1 1/s from 7e-3 to 2e-5 in 5.5 s, then sits at 2e-5 to 7e-5).
+const LEAKAGE_FLOOR: f64 = 1e-2;
+
+/// The successive peaks of |xi| in [`from`, `until`] (s), up to the first that falls below
+/// [`LEAKAGE_FLOOR`] times the largest before it: (t (s), ln|xi|).
 fn peaks(t: &[f64], xi: &[f64], from: f64, until: f64) -> Vec<(f64, f64)> {
+    let mut largest = f64::NEG_INFINITY;
     (1..xi.len() - 1)
         .filter(|&k| t[k] >= from && t[k] <= until && xi[k].abs() >= xi[k - 1].abs() && xi[k].abs() > xi[k + 1].abs())
         .map(|k| (t[k], xi[k].abs().ln()))
+        .take_while(|&(_, ln)| {
+            largest = largest.max(ln);
+            ln >= largest + LEAKAGE_FLOOR.ln()
+        })
         .collect()
 }
 
@@ -319,7 +331,8 @@ fn main() -> anyhow::Result<()> {
                         fmt(dry[n].map(|r| r.growth_rate())),
                         fmt(wet.as_ref().map_or(dry[n], |w| w[n]).map(|r| r.growth_rate())),
                         run.largest_tail,
-                        run.until.min(duration),
+                        // The last peak fitted: where the tail's limit, a failure or the leakage floor ended it.
+                        peaks(&run.t, &run.xi[n], from, run.until).last().map_or(f64::NAN, |p| p.0),
                         fmt(peak_frequency(&run.t, &run.xi[n], from, run.until)),
                         fmt(dry[n].map(|r| r.frequency_hz())),
                         fmt(passive_n.map(|p| p.0)),

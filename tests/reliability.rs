@@ -219,7 +219,10 @@ fn sigterm_checkpoints_and_resume_is_bit_identical() {
     std::fs::write(out.join("failure.json"), "{}").unwrap();
     let o = run(&["run", "--resume", out.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
-    assert!(!out.join("failure.json").exists(), "a stale failure.json beside the finished run");
+    assert!(
+        !out.join("failure.json").exists(),
+        "a stale failure.json beside the finished run"
+    );
     assert_same_outputs(reference(), &out);
     // A finished run is not resumed again.
     let o = run(&["run", "--resume", out.to_str().unwrap()]);

@@ -150,6 +150,13 @@ fn run_or_draw(
 /// out of reach of the coarsening. The default case alone takes 46 s for its 60 s.
 const CPU_PER_SIMULATED_SECOND: f64 = 1.3;
 
+/// CPU seconds per simulated second, over its whole run, of a point whose body stays nearly at rest: its
+/// wake stays beside the tail, within the coarsening's reach of no node, and the near-field sums over that
+/// cluster grow with the square of its particles (12,000-17,000 by the end). Measured on the first Fig. 6a
+/// points of the full sweep: 915 s for 35.8 s (tau/T1 = 0.10, eta = 0.005 s), 1,383 s and 2,115 s for 60 s
+/// (1.25, eta = 0.01 s; 0.05, eta = 0.005 s), one core.
+const CPU_PER_SIMULATED_SECOND_AT_REST: f64 = 30.0;
+
 /// Says, before a swept figure's first point runs, how many points it will run and their expected CPU time
 /// (from [`CPU_PER_SIMULATED_SECOND`]); forwards everything to the command line's progress.
 struct ExpectedCost {
@@ -213,9 +220,11 @@ impl ExpectedCost {
         };
         format!(
             "{span}, at most about {} of wall time {} at a time, from {CPU_PER_SIMULATED_SECOND} CPU s per \
-             simulated second, the mean of the Fig. 6a landmarks on one core",
+             simulated second, the mean of the Fig. 6a landmarks on one core; a point whose body stays at rest \
+             costs about {CPU_PER_SIMULATED_SECOND_AT_REST} CPU s per simulated second, up to {} more each",
             hours_or_minutes(cpu_s(longest) / self.jobs.min(to_run.max(1)) as f64),
             self.jobs,
+            hours_or_minutes(longest * (CPU_PER_SIMULATED_SECOND_AT_REST - CPU_PER_SIMULATED_SECOND)),
         )
     }
 }
