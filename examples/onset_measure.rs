@@ -332,7 +332,9 @@ fn main() -> anyhow::Result<()> {
                         fmt(wet.as_ref().map_or(dry[n], |w| w[n]).map(|r| r.growth_rate())),
                         run.largest_tail,
                         // The last peak fitted: where the tail's limit, a failure or the leakage floor ended it.
-                        peaks(&run.t, &run.xi[n], from, run.until).last().map_or(f64::NAN, |p| p.0),
+                        peaks(&run.t, &run.xi[n], from, run.until)
+                            .last()
+                            .map_or(f64::NAN, |p| p.0),
                         fmt(peak_frequency(&run.t, &run.xi[n], from, run.until)),
                         fmt(dry[n].map(|r| r.frequency_hz())),
                         fmt(passive_n.map(|p| p.0)),
