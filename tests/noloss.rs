@@ -607,3 +607,35 @@ fn reproduce_onset_charts_the_papers_grid_and_rewrites_only_its_own_files() {
         stderr(&o)
     );
 }
+
+#[test]
+fn onset_measure_writes_its_runs_beside_the_chart() {
+    let d = scratch("onset-measure");
+    write(
+        &d,
+        "c.toml",
+        "[structure]\nelements = 6\n[analysis]\nwindow_steps = 40\n",
+    );
+    let args = [
+        "onset",
+        "c.toml",
+        "--out",
+        "o",
+        "--tau-over-t1",
+        "0.6:0.7:0.05",
+        "--measure",
+        "0.63",
+        "--measure-modes",
+        "1",
+        "--measure-duration",
+        "2.5",
+    ];
+    let o = swimfsi(&d, &args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let rows = |f: &str| std::fs::read_to_string(d.join("o").join(f)).unwrap().lines().count() - 1;
+    // One run with the feedback (three modes of the model, a row each) and one free decay.
+    assert_eq!((rows("measure.csv"), rows("passive.csv")), (3, 1));
+    assert!(stdout(&o).contains("tau/T1 = 0.631, mode 1:"), "{}", stdout(&o));
+    let o = swimfsi(&d, &args);
+    assert!(!o.status.success() && stderr(&o).contains("--force"), "{}", stderr(&o));
+}

@@ -452,3 +452,109 @@ fn the_wake_damps_the_bending_modes_of_a_swimming_body() {
         );
     }
 }
+
+/// e^(sigma t) sin(2 pi f t + 0.3) sampled every `dt` (s) over [0, `duration`] (s), plus `leak` sin(2 pi 1.1 t).
+fn damped(sigma: f64, f: f64, leak: f64, dt: f64, duration: f64) -> (Vec<f64>, Vec<f64>) {
+    let n = (duration / dt) as usize;
+    let t: Vec<f64> = (0..=n).map(|k| k as f64 * dt).collect();
+    let x = t
+        .iter()
+        .map(|&t| (sigma * t).exp() * (2.0 * PI * f * t + 0.3).sin() + leak * (2.0 * PI * 1.1 * t).sin())
+        .collect();
+    (t, x)
+}
+
+/// The peak fit of `onset --measure` recovers the rate and frequency of a sampled damped or growing sine
+/// (the peaks of |x| fall half a period apart at a fixed phase, so ln|x| at them rises at exactly sigma).
+#[test]
+fn the_peak_fit_recovers_a_sampled_sines_rate_and_frequency() {
+    use swimfsi::onset::measure::{peak_frequency, peak_growth};
+    for (sigma, f) in [(0.43, 1.18), (-0.23, 0.96), (-1.1, 3.3)] {
+        let (t, x) = damped(sigma, f, 0.0, 0.00125, 8.0);
+        let g = peak_growth(&t, &x, 1.0, f64::INFINITY).unwrap();
+        let h = peak_frequency(&t, &x, 1.0, f64::INFINITY).unwrap();
+        assert!((g - sigma).abs() < 2e-3, "sigma {sigma}: fitted {g}");
+        assert!((h - f).abs() < 2e-3 * f, "f {f}: fitted {h}");
+    }
+}
+
+/// A decaying mode that sinks below the leakage of another mode (3e-4 of its start, from 7.4 s of 12):
+/// every peak fitted would bias the rate (by more than a tenth here, measured in the test); the fit stopped
+/// at the leakage floor is within 2%.
+#[test]
+fn the_peak_fit_stops_at_the_leakage_floor() {
+    use swimfsi::onset::measure::{LEAKAGE_FLOOR, peak_growth, peaks};
+    let (sigma, f, leak) = (-1.1, 3.3, 3e-4);
+    let (t, x) = damped(sigma, f, leak, 0.00125, 12.0);
+    let fitted = peak_growth(&t, &x, 1.0, f64::INFINITY).unwrap();
+    assert!(
+        (fitted - sigma).abs() < 0.02 * sigma.abs(),
+        "fitted {fitted} against {sigma}"
+    );
+    // Every peak of |x| after 1 s, without the floor.
+    let all: Vec<(f64, f64)> = (1..x.len() - 1)
+        .filter(|&k| t[k] >= 1.0 && x[k].abs() >= x[k - 1].abs() && x[k].abs() > x[k + 1].abs())
+        .map(|k| (t[k], x[k].abs().ln()))
+        .collect();
+    let m = all.len() as f64;
+    let (mt, ml) = (
+        all.iter().map(|p| p.0).sum::<f64>() / m,
+        all.iter().map(|p| p.1).sum::<f64>() / m,
+    );
+    let slope =
+        all.iter().map(|p| (p.0 - mt) * (p.1 - ml)).sum::<f64>() / all.iter().map(|p| (p.0 - mt).powi(2)).sum::<f64>();
+    assert!(
+        (slope - sigma).abs() > 0.1 * sigma.abs(),
+        "every peak: {slope}; the floor would not matter"
+    );
+    let kept = peaks(&t, &x, 1.0, f64::INFINITY);
+    let largest = kept.iter().map(|p| p.1).fold(f64::NEG_INFINITY, f64::max);
+    assert!(kept.iter().all(|p| p.1 >= largest + LEAKAGE_FLOOR.ln()) && kept.len() < all.len());
+}
+
+/// Calibrated with the model's own free decay (its gain-0 root), the calibrated root is the model's root:
+/// delta' = omega_d^2 + sigma^2 = delta, -2 sigma = eta delta, and the feedback unchanged.
+#[test]
+fn calibrating_with_the_models_own_free_decay_gives_back_its_roots() {
+    use swimfsi::onset::measure::calibrated_root;
+    let (case, model) = default_model();
+    let eta = case.structure.damping;
+    let tau = 471.0 * case.numerics.dt;
+    let free = model.system(eta, 0.0, tau).rightmost_per_mode().unwrap();
+    let sys = model.system(eta, case.actuation.feedback.gain, tau);
+    let roots = sys.rightmost_per_mode().unwrap();
+    for n in 0..3 {
+        let (sigma, f) = (free[n].unwrap().growth_rate(), free[n].unwrap().frequency_hz());
+        let c = calibrated_root(&sys, n, f, sigma).unwrap();
+        let r = roots[n].unwrap().lambda;
+        assert!((c - r).norm() < 1e-8 * r.norm(), "mode {}: {c} against {r}", n + 1);
+    }
+}
+
+/// A run seeded in a mode starts as that mode: its projection on the seeded mode is the bend's scale (the
+/// modes are mass-normalised) and on the others a small fraction of it (the fit onto the straight body is
+/// geometric, not mass-weighted); a 6-element body, 0.1 s.
+#[test]
+fn a_seeded_run_starts_in_its_mode() {
+    use swimfsi::onset::measure::{AMPLITUDE_M, run_seeded};
+    let mut case = swimfsi::Case::default();
+    case.structure.elements = 6;
+    case.initial.curvature = 0.0;
+    case.numerics.duration = 0.1;
+    case.analysis.window_steps = 40;
+    let model = LinearModel::from_case(&case, 3).unwrap();
+    for seed in [1, 2] {
+        let run = run_seeded(&case, &model, seed, AMPLITUDE_M).unwrap();
+        let phi = &model.shapes[seed - 1];
+        let scale = AMPLITUDE_M / phi[phi.len() - 2].abs();
+        let xi0: Vec<f64> = run.xi.iter().map(|x| x[0]).collect();
+        assert!(
+            (xi0[seed - 1].abs() - scale).abs() < 0.05 * scale,
+            "mode {seed}: {xi0:?} against {scale}"
+        );
+        for (n, x) in xi0.iter().enumerate().filter(|(n, _)| n + 1 != seed) {
+            assert!(x.abs() < 0.2 * scale, "mode {seed} seeded, mode {}: {x}", n + 1);
+        }
+        assert!(run.failure.is_none() && run.t.len() == case.total_steps());
+    }
+}

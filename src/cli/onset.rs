@@ -39,6 +39,20 @@ pub struct Args {
     /// Overwrite the files of a previous `swimfsi onset` in --out.
     #[arg(long)]
     pub force: bool,
+    /// Also measure the growth rates on the nonlinear solver at these delays tau/T1 (comma separated): a
+    /// few-second run from a small bend shaped like each seeded mode, for each damping, at the one gain
+    /// (measure.csv, passive.csv; one to two CPU minutes a run, in parallel over RAYON_NUM_THREADS).
+    #[arg(long, value_delimiter = ',')]
+    pub measure: Option<Vec<f64>>,
+    /// Modes seeded by --measure, comma separated (1-based).
+    #[arg(long, value_delimiter = ',', default_value = "1,2")]
+    pub measure_modes: Vec<usize>,
+    /// Simulated time of each --measure run (s), in (2, 20].
+    #[arg(long, default_value_t = 8.0)]
+    pub measure_duration: f64,
+    /// Skip --measure's free-decay runs (gain 0) and their calibrated prediction.
+    #[arg(long)]
+    pub no_calibration: bool,
 }
 
 /// Most grid delays accepted (the chart's cost is linear in them).
@@ -101,6 +115,46 @@ pub fn run_claimed(a: &Args, claim: impl FnOnce(&Case) -> Result<(), crate::io::
     check_list("--damping", &damping, "finite numbers >= 0 (s)", |v| {
         v.is_finite() && v >= 0.0
     })?;
+    let measure = match &a.measure {
+        None => None,
+        Some(delays) => {
+            check_list("--measure", delays, "delays tau/T1 > 0, comma separated", |v| {
+                v.is_finite() && v > 0.0
+            })?;
+            if gain.len() != 1 {
+                bail!(
+                    "--measure with --gain {}: one gain at a time (its runs cost minutes each); allowed: a single --gain",
+                    gain.iter().map(|g| g.to_string()).collect::<Vec<_>>().join(",")
+                );
+            }
+            if !(a.measure_duration > 2.0 && a.measure_duration <= 20.0) {
+                bail!(
+                    "--measure-duration {}: allowed: 2 < s <= 20 (simulated seconds a run)",
+                    a.measure_duration
+                );
+            }
+            if let Some(m) = a.measure_modes.iter().find(|&&m| m == 0 || m > a.modes) {
+                bail!(
+                    "--measure-modes {m}: allowed: 1..={} (the --modes of the model)",
+                    a.modes
+                );
+            }
+            let mut measured = case.clone();
+            measured.actuation.feedback.gain = gain[0];
+            // The runs are the case's own: its other settings must stand as a run would take them.
+            crate::run::refuse_under_resolved(&measured)?;
+            Some((
+                measured,
+                crate::onset::measure::MeasureSpec {
+                    damping: damping.clone(),
+                    delays_over_t1: delays.clone(),
+                    modes: a.measure_modes.clone(),
+                    duration_s: a.measure_duration,
+                    calibrate: !a.no_calibration,
+                },
+            ))
+        }
+    };
     let spec = OnsetSpec {
         damping,
         gain,
@@ -173,7 +227,6 @@ pub fn run_claimed(a: &Args, claim: impl FnOnce(&Case) -> Result<(), crate::io::
         "chart_seconds": chart_seconds,
     });
     let pictures = write_onset(&chart, json, &a.out)?;
-
     println!(
         "fluid-loaded modes: {} Hz; feedback projection G EI / omega^2 - 1 up to {:.1e}, off-diagonal {:.1e} \
          (modes {} and {}): solved mode by mode",
@@ -225,6 +278,40 @@ pub fn run_claimed(a: &Args, claim: impl FnOnce(&Case) -> Result<(), crate::io::
         pictures.len(),
         a.out.display()
     );
+    if let Some((measured, spec)) = &measure {
+        let start = std::time::Instant::now();
+        eprintln!(
+            "measuring on the nonlinear solver: {} runs of {} s ...",
+            spec.damping.len() * spec.modes.len() * (spec.delays_over_t1.len() + usize::from(spec.calibrate)),
+            spec.duration_s
+        );
+        let m = crate::onset::measure::measure(measured, spec)?;
+        write_measurement(&m, &a.out)?;
+        println!(
+            "measured in {:.0} s -> {}/{{measure.csv, passive.csv}}; seeded modes (measured, predicted, calibrated, 1/s):",
+            start.elapsed().as_secs_f64(),
+            a.out.display()
+        );
+        let f = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:+.3}"));
+        for r in m.rows.iter().filter(|r| r.mode == r.seeded_mode) {
+            println!(
+                "  eta = {} s, tau/T1 = {:.3}, mode {}: {}, {}, {}",
+                r.eta,
+                r.tau_over_t1,
+                r.mode,
+                f(r.measured_per_s),
+                f(r.predicted_per_s),
+                f(r.calibrated.map(|c| c.0))
+            );
+        }
+    }
+    Ok(())
+}
+
+/// measure.csv and passive.csv of `m` into `out`.
+fn write_measurement(m: &crate::onset::measure::Measurement, out: &std::path::Path) -> anyhow::Result<()> {
+    crate::io::write_atomic(&out.join("measure.csv"), m.csv().as_bytes())?;
+    crate::io::write_atomic(&out.join("passive.csv"), m.passive_csv().as_bytes())?;
     Ok(())
 }
 

@@ -137,7 +137,14 @@ pub fn owned_files(command: &str) -> &'static [&'static str] {
             "plots",
         ],
         "sweep" => &["results.csv", "sweep.json", "points", "plots"],
-        "onset" => &["onset.csv", "windows.csv", "onset.json", "plots"],
+        "onset" => &[
+            "onset.csv",
+            "windows.csv",
+            "onset.json",
+            "measure.csv",
+            "passive.csv",
+            "plots",
+        ],
         _ => &[],
     }
 }

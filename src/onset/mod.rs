@@ -20,6 +20,7 @@
 //! not the amplitude or the speed it swims at.
 
 pub mod chart;
+pub mod measure;
 pub mod model;
 pub mod roots;
 pub mod wake;

@@ -311,6 +311,10 @@ pub fn reproduce(
                 speed: 0.0,
                 wake_panels: 100,
                 force: false,
+                measure: None,
+                measure_modes: vec![1, 2],
+                measure_duration: 8.0,
+                no_calibration: false,
             };
             crate::cli::onset::run_claimed(&args, |_| Ok(()))?;
             Ok(String::new())
