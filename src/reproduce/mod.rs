@@ -150,6 +150,10 @@ fn run_or_draw(
 /// out of reach of the coarsening. The default case alone takes 46 s for its 60 s.
 const CPU_PER_SIMULATED_SECOND: f64 = 1.3;
 
+/// The time step (s) at which [`CPU_PER_SIMULATED_SECOND`] and [`CPU_PER_SIMULATED_SECOND_AT_REST`] were
+/// measured (the paper's); a point at another dt costs in proportion to its steps.
+const PAPER_DT: f64 = 0.00125;
+
 /// CPU seconds per simulated second, over its whole run, of a point whose body stays nearly at rest: its
 /// wake stays beside the tail, within the coarsening's reach of no node, and the near-field sums over that
 /// cluster grow with the square of its particles (12,000-17,000 by the end). Measured on the first Fig. 6a
@@ -205,7 +209,9 @@ impl ExpectedCost {
     /// The expected CPU time of `to_run` points and the wall time at `jobs` parallel runs, as a sentence.
     fn estimate(&self, to_run: usize) -> String {
         let (shortest, longest) = self.run_length_s();
-        let cpu_s = |s: f64| to_run as f64 * s * CPU_PER_SIMULATED_SECOND;
+        // The rates are the landmarks' at the paper's time step; a point's cost is its steps'.
+        let per_step = PAPER_DT / self.case.numerics.dt;
+        let cpu_s = |s: f64| to_run as f64 * s * CPU_PER_SIMULATED_SECOND * per_step;
         let span = if shortest < longest {
             format!(
                 "{} to {} of CPU (each point {shortest:.2} to {longest:.0} s of simulated time)",
@@ -220,11 +226,12 @@ impl ExpectedCost {
         };
         format!(
             "{span}, at most about {} of wall time {} at a time, from {CPU_PER_SIMULATED_SECOND} CPU s per \
-             simulated second, the mean of the Fig. 6a landmarks on one core; a point whose body stays at rest \
-             costs about {CPU_PER_SIMULATED_SECOND_AT_REST} CPU s per simulated second, up to {} more each",
+             simulated second at dt = {PAPER_DT} s (in proportion to the steps at another), the mean of the Fig. 6a \
+             landmarks on one core; a point whose body stays at rest costs about {CPU_PER_SIMULATED_SECOND_AT_REST} \
+             CPU s per simulated second, up to {} more each",
             hours_or_minutes(cpu_s(longest) / self.jobs.min(to_run.max(1)) as f64),
             self.jobs,
-            hours_or_minutes(longest * (CPU_PER_SIMULATED_SECOND_AT_REST - CPU_PER_SIMULATED_SECOND)),
+            hours_or_minutes(longest * (CPU_PER_SIMULATED_SECOND_AT_REST - CPU_PER_SIMULATED_SECOND) * per_step),
         )
     }
 }
