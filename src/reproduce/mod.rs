@@ -156,10 +156,10 @@ const PAPER_DT: f64 = 0.00125;
 
 /// CPU seconds per simulated second, over its whole run, of a point whose body stays nearly at rest: its
 /// wake stays beside the tail, within the coarsening's reach of no node, and the near-field sums over that
-/// cluster grow with the square of its particles (12,000-17,000 by the end). Measured on the first Fig. 6a
-/// points of the full sweep: 915 s for 35.8 s (tau/T1 = 0.10, eta = 0.005 s), 1,383 s and 2,115 s for 60 s
-/// (1.25, eta = 0.01 s; 0.05, eta = 0.005 s), one core.
-const CPU_PER_SIMULATED_SECOND_AT_REST: f64 = 30.0;
+/// cluster grow with the square of its particles (12,000-23,000 by the end). The mean of the first four such
+/// Fig. 6a points of the full sweep, one core: 915 s for 35.8 s (tau/T1 = 0.10, eta = 0.005 s), 3,248 s for
+/// 43.5 s (0.15), 2,115 s for 60 s (0.05), 1,383 s for 60 s (1.25, eta = 0.01 s): 7,661 s for 199 s.
+const CPU_PER_SIMULATED_SECOND_AT_REST: f64 = 38.0;
 
 /// Says, before a swept figure's first point runs, how many points it will run and their expected CPU time
 /// (from [`CPU_PER_SIMULATED_SECOND`]); forwards everything to the command line's progress.
