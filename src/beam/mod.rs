@@ -163,6 +163,8 @@ pub struct Beam {
     params: BeamParams,
     props: ElementProps,
     mass: DVector<f64>,
+    /// The smallest translational lumped mass of a node (kg per unit span; an end node's half element).
+    smallest_nodal_mass: f64,
     state: BeamState,
     trial: BeamState,
     /// The step size of the current trial, if it is a solve from the committed state.
@@ -190,9 +192,11 @@ impl Beam {
         params.validate()?;
         let n = 3 * params.nodes();
         check_lengths(&initial, n, ["initial.q", "initial.v", "initial.a"])?;
+        let mass = params.lumped_mass();
         Ok(Beam {
             props: params.element_props(),
-            mass: params.lumped_mass(),
+            smallest_nodal_mass: mass.iter().step_by(3).fold(f64::INFINITY, |m, &v| m.min(v)),
+            mass,
             trial: initial.clone(),
             state: initial,
             trial_dt: None,
@@ -245,11 +249,6 @@ impl Beam {
     /// The diagonal lumped mass matrix (see [`BeamParams::lumped_mass`]).
     pub fn mass(&self) -> &DVector<f64> {
         &self.mass
-    }
-
-    /// The smallest translational lumped mass of a node (kg per unit span; an end node's half element).
-    fn smallest_nodal_mass(&self) -> f64 {
-        self.mass.iter().step_by(3).fold(f64::INFINITY, |m, &v| m.min(v))
     }
 
     /// Replaces the committed state (and the trial).

@@ -194,7 +194,7 @@ impl Beam {
                 return Ok(StepReport {
                     newton_iterations: it,
                     residual: res,
-                    acceleration_resolution: res * self.ws.force_scale / self.smallest_nodal_mass(),
+                    acceleration_resolution: res * self.ws.force_scale / self.smallest_nodal_mass,
                 });
             }
             if it >= max_it {

@@ -92,29 +92,26 @@ pub struct SeededRun {
     pub failure: Option<String>,
 }
 
-/// The deformation of the nodes (x, y, theta) in the frame that best fits them onto the straight body of
-/// length `length` (m) along +x: (dx, dy, dtheta) per node.
-fn deformation(x: &[f64], y: &[f64], theta: &[f64], length: f64) -> DVector<f64> {
-    let n = x.len();
-    let xr: Vec<f64> = (0..n).map(|i| length * i as f64 / (n - 1) as f64).collect();
-    let (cx, cy) = (x.iter().sum::<f64>() / n as f64, y.iter().sum::<f64>() / n as f64);
-    let cr = xr.iter().sum::<f64>() / n as f64;
+/// The deformation of the nodes (x, y, theta) in the frame that best fits them onto the straight body whose
+/// nodes lie at `reference` (m, along +x): (dx, dy, dtheta) per node, into `dq`.
+fn deformation(x: &[f64], y: &[f64], theta: &[f64], reference: &[f64], dq: &mut DVector<f64>) {
+    let n = x.len() as f64;
+    let (cx, cy) = (x.iter().sum::<f64>() / n, y.iter().sum::<f64>() / n);
+    let cr = reference.iter().sum::<f64>() / n;
     let (mut s, mut c) = (0.0, 0.0);
-    for i in 0..n {
-        let (px, py, rx) = (x[i] - cx, y[i] - cy, xr[i] - cr);
+    for ((x, y), r) in x.iter().zip(y).zip(reference) {
+        let (px, py, rx) = (x - cx, y - cy, r - cr);
         s += rx * py;
         c += rx * px;
     }
     let angle = s.atan2(c);
     let (sa, ca) = angle.sin_cos();
-    let mut dq = DVector::zeros(3 * n);
-    for i in 0..n {
+    for i in 0..x.len() {
         let (px, py) = (x[i] - cx, y[i] - cy);
-        dq[3 * i] = ca * px + sa * py + cr - xr[i];
+        dq[3 * i] = ca * px + sa * py + cr - reference[i];
         dq[3 * i + 1] = -sa * px + ca * py;
         dq[3 * i + 2] = theta[i] - angle;
     }
-    dq
 }
 
 /// Runs `case` (its `numerics.duration`) from a bend of tail displacement `amplitude` (m) shaped like mode
@@ -153,7 +150,13 @@ pub fn run_seeded(case: &Case, model: &LinearModel, seed: usize, amplitude: f64)
         until_s: f64::INFINITY,
         failure: None,
     };
+    // The loop's buffers, made once: the nodes, the straight body's, the deformation and its projection.
     let (mut x, mut y, mut th) = (vec![0.0; nn], vec![0.0; nn], vec![0.0; nn]);
+    let reference: Vec<f64> = (0..nn)
+        .map(|i| case.structure.length * i as f64 / (nn - 1) as f64)
+        .collect();
+    let (mut bend, mut scratch) = (DVector::zeros(3 * nn), DVector::zeros(3 * nn));
+    let mut xi = vec![0.0; model.modes()];
     for _ in 0..case.total_steps() {
         let obs = match sim.step() {
             Ok(obs) => obs,
@@ -167,13 +170,14 @@ pub fn run_seeded(case: &Case, model: &LinearModel, seed: usize, amplitude: f64)
         for i in 0..nn {
             (x[i], y[i], th[i]) = (q[3 * i], q[3 * i + 1], q[3 * i + 2]);
         }
-        let bend = deformation(&x, &y, &th, case.structure.length);
+        deformation(&x, &y, &th, &reference, &mut bend);
         run.largest_tail_m = run.largest_tail_m.max(bend[3 * (nn - 1) + 1].abs());
         if run.largest_tail_m > LINEAR_LIMIT_M && run.until_s.is_infinite() {
             run.until_s = obs.t;
         }
-        for (n, a) in model.modal_amplitudes(&bend).into_iter().enumerate() {
-            run.xi[n].push(a);
+        model.modal_amplitudes_into(&bend, &mut scratch, &mut xi);
+        for (series, a) in run.xi.iter_mut().zip(&xi) {
+            series.push(*a);
         }
         run.t.push(obs.t);
         run.v_par.push(obs.v_par);
@@ -396,11 +400,8 @@ pub fn measure(case: &Case, spec: &MeasureSpec) -> Result<Measurement, MeasureEr
         let mean_v = window.iter().sum::<f64>() / window.len().max(1) as f64;
         let sys = model.system(eta, chi, tau);
         let dry = sys.rightmost_per_mode()?;
-        let wet = (mean_v > WAKE_SPEED).then(|| {
-            let mut c = base.clone();
-            c.structure.damping = eta;
-            rightmost_with_wake(&sys, &model.wake_table(&c, mean_v, WAKE_PANELS), &dry)
-        });
+        let wet = (mean_v > WAKE_SPEED)
+            .then(|| rightmost_with_wake(&sys, &model.wake_table(&base, mean_v, WAKE_PANELS), &dry));
         let free = passive
             .iter()
             .find(|p| p.eta == eta && p.mode == seed)

@@ -208,8 +208,18 @@ impl LinearModel {
     /// The modal amplitudes xi = Phi^T (M + M_A) (q - q_rigid) of a deformation `dq` (3(N+1) DOFs, the
     /// rigid motion already removed).
     pub fn modal_amplitudes(&self, dq: &DVector<f64>) -> Vec<f64> {
-        let mdq = &self.mass * dq;
-        self.shapes.iter().map(|phi| phi.dot(&mdq)).collect()
+        let mut xi = vec![0.0; self.modes()];
+        self.modal_amplitudes_into(dq, &mut DVector::zeros(dq.len()), &mut xi);
+        xi
+    }
+
+    /// [`LinearModel::modal_amplitudes`] into `xi` (one per mode), with `scratch` (3(N+1)) for (M + M_A) dq:
+    /// no allocation, for a loop over steps.
+    pub fn modal_amplitudes_into(&self, dq: &DVector<f64>, scratch: &mut DVector<f64>, xi: &mut [f64]) {
+        self.mass.mul_to(dq, scratch);
+        for (x, phi) in xi.iter_mut().zip(&self.shapes) {
+            *x = phi.dot(scratch);
+        }
     }
 }
 
