@@ -142,10 +142,11 @@ pub fn run_seeded(case: &Case, model: &LinearModel, seed: usize, amplitude: f64)
         }
     }
     sim.set_state(state)?;
+    let steps = case.total_steps();
     let mut run = SeededRun {
-        t: Vec::new(),
-        xi: vec![Vec::new(); model.modes()],
-        v_par: Vec::new(),
+        t: Vec::with_capacity(steps),
+        xi: vec![Vec::with_capacity(steps); model.modes()],
+        v_par: Vec::with_capacity(steps),
         largest_tail_m: 0.0,
         until_s: f64::INFINITY,
         failure: None,
@@ -157,7 +158,7 @@ pub fn run_seeded(case: &Case, model: &LinearModel, seed: usize, amplitude: f64)
         .collect();
     let (mut bend, mut scratch) = (DVector::zeros(3 * nn), DVector::zeros(3 * nn));
     let mut xi = vec![0.0; model.modes()];
-    for _ in 0..case.total_steps() {
+    for _ in 0..steps {
         let obs = match sim.step() {
             Ok(obs) => obs,
             Err(e) => {
