@@ -145,7 +145,7 @@ pub fn run_seeded(case: &Case, model: &LinearModel, seed: usize, amplitude: f64)
     let steps = case.total_steps();
     let mut run = SeededRun {
         t: Vec::with_capacity(steps),
-        xi: vec![Vec::with_capacity(steps); model.modes()],
+        xi: (0..model.modes()).map(|_| Vec::with_capacity(steps)).collect(),
         v_par: Vec::with_capacity(steps),
         largest_tail_m: 0.0,
         until_s: f64::INFINITY,
