@@ -254,21 +254,23 @@ fn concurrent_atomic_writes_of_one_file_all_succeed() {
     assert_eq!(std::fs::read_dir(&d).unwrap().count(), 1, "a temporary file was left");
 }
 
-/// The default case's sweep point id, recorded with the binary of commit 0bf8d3f (a one-point sweep of
-/// `structure.damping = [0.005]`, the default value, made `points/e62bc17929210e08`). A sweep finds its
-/// finished points again by these ids (the fig6a sweep running from that binary resumes with later ones),
-/// so a change of the effective case's TOML, such as a new key serialised at its default, fails here.
+/// The default case's sweep point id (a one-point sweep of `structure.damping = [0.005]`, the default value,
+/// makes `points/dacdf21d6163345c`). A sweep finds its finished points again by these ids, so a change of the
+/// effective case's TOML, such as a new key serialised at its default, fails here. Recorded with the binary
+/// of commit 0bf8d3f, re-recorded when the default `wake.coarsen_distance` became 0.01 (issue 18): a new
+/// default makes new cases, so a sweep of before it is not resumed with points of the new one.
 #[test]
 fn the_default_cases_point_id_is_the_recorded_one() {
-    assert_eq!(swimfsi::sweep::point_id(&swimfsi::Case::default()), "e62bc17929210e08");
+    assert_eq!(swimfsi::sweep::point_id(&swimfsi::Case::default()), "dacdf21d6163345c");
 }
 
-/// Point 0 of the full Fig. 6a preset, as the sweep of commit 0bf8d3f named its directory.
+/// Point 0 of the full Fig. 6a preset, as the sweep of the binary of issue 18's new coarsening default named
+/// its directory.
 #[test]
 fn the_fig6a_presets_first_point_id_is_the_recorded_one() {
     let text = include_str!("../src/reproduce/presets/fig6a.toml");
     let sweep = swimfsi::sweep::Sweep::from_toml_str(text, "fig6a", None).unwrap();
-    assert_eq!(sweep.points[0].id, "03e440f86661a21e");
+    assert_eq!(sweep.points[0].id, "4a4283d6462c2b72");
 }
 
 /// A sweep with duplicate and snapped values killed (SIGKILL) part way, twice (each time once one more

@@ -710,6 +710,78 @@ fn coarsened_row_field_error_falls_as_the_new_period_predicts() {
     assert!(e[0] < 1e-2);
 }
 
+/// A square vortex patch of side `side` (m), its near edge `gap` (m) behind the unit body's tail, four equal
+/// particles in each of k x k cells (the coarsening's cells at a fixed target spacing, so that each four
+/// become two) at the same offsets in every cell; total circulation 1e-3 m^2/s. Returns the particles, their
+/// target spacing (m) and the patch's spread J = sum over cells of sum g |z - c_cell|^2 (m^4/s).
+fn lattice_patch(side: f64, gap: f64, k: usize) -> (Particles, f64, f64) {
+    let cell = side / k as f64;
+    // Corners on whole multiples of the side, so that every finer lattice is aligned with the cells too.
+    let (x0, y0) = (((1.0 + gap) / side).round() * side, -0.5 * side);
+    assert!((x0 - 1.0 - gap).abs() < 1e-12, "the gap is a multiple of the side");
+    let offsets = [[0.2, 0.3], [0.7, 0.15], [0.4, 0.8], [0.85, 0.6]];
+    let centroid = [0, 1].map(|a| offsets.iter().map(|o| o[a]).sum::<f64>() / 4.0);
+    let cell_spread: f64 = offsets
+        .iter()
+        .map(|o| (o[0] - centroid[0]).powi(2) + (o[1] - centroid[1]).powi(2))
+        .sum();
+    let g = 1e-3 / (4 * k * k) as f64;
+    let mut p = Particles::default();
+    for i in 0..k {
+        for j in 0..k {
+            for [ox, oy] in offsets {
+                p.x.push(x0 + (i as f64 + ox) * cell);
+                p.y.push(y0 + (j as f64 + oy) * cell);
+                p.gamma.push(g);
+            }
+        }
+    }
+    // The coarsening's cells have the side min_spacing / sqrt 2 (see `Coarsening`).
+    let spread = (k * k) as f64 * g * cell_spread * cell * cell;
+    (p, cell * std::f64::consts::SQRT_2, spread)
+}
+
+#[test]
+fn coarsening_near_the_body_errs_at_second_order_in_the_spacing_and_within_its_bound() {
+    // A patch 3 core radii wide, its near edge 5 core radii behind the tail (within the 0.05 body lengths
+    // the default once left untouched, there 20 core radii). Replacing four by two keeps each cell's
+    // circulation G and centroid c, so the field at a distance r > a from c (a: the cell's diagonal, which
+    // bounds every old and new particle's distance from c) changes only through the cell's moments
+    // M_n = sum g (z - c)^n, n >= 2: |dM_n| <= 2 J a^(n - 2) (the two keep J), so the velocity changes by at
+    // most 2 J / (2 pi r^3) / (1 - a / r). The Gaussian cores add exp(-r^2 / delta^2) < 1e-10 at 5 core radii.
+    let (side, gap) = (3.0 * DELTA, 5.0 * DELTA);
+    let (bx, by) = body_points();
+    let mut errors = Vec::new();
+    for k in [6, 12, 24] {
+        let (patch, spacing, spread) = lattice_patch(side, gap, k);
+        let reference = body_velocity(&patch);
+        let mut coarse = patch.clone();
+        let r = FarWake::new(coarsening(0.0, 0.0, spacing), patch.len()).apply(&mut coarse, &BODY_X, &BODY_Y);
+        assert_eq!(r.coarsened, k * k, "one replacement per cell");
+        let (u, v) = body_velocity(&coarse);
+        let error = (0..bx.len())
+            .map(|i| (u[i] - reference.0[i]).hypot(v[i] - reference.1[i]))
+            .fold(0.0, f64::max);
+        let bound = 2.0 * spread / (2.0 * std::f64::consts::PI * gap.powi(3)) / (1.0 - spacing / gap);
+        let speed = (0..by.len())
+            .map(|i| reference.0[i].hypot(reference.1[i]))
+            .fold(0.0, f64::max);
+        println!(
+            "{k} x {k} cells, spacing {:.3} core radii: error at the body {error:.3e} m/s ({:.2e} of the \
+             patch's largest {speed:.3e}), bound {bound:.3e}",
+            spacing / DELTA,
+            error / speed
+        );
+        assert!(error <= bound, "error {error:e} above its bound {bound:e}");
+        errors.push(error);
+    }
+    for w in errors.windows(2) {
+        let order = (w[0] / w[1]).log2();
+        println!("order {order:.3}");
+        assert!((order - 2.0).abs() < 0.1, "order {order}");
+    }
+}
+
 #[test]
 fn coarsening_makes_the_count_grow_with_the_log_of_the_extent() {
     // A straight sheet behind the body, from its tail out to `extent` m, 0.1 core radii apart (a slow

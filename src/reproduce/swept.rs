@@ -148,6 +148,8 @@ pub fn plot_labelled(
     points: &[LabelledPoint],
 ) -> anyhow::Result<Vec<PathBuf>> {
     let (mut chart, groups) = sweep_curves_chart(out, title, curves)?;
+    // Room above the data for the legend (six rows in the upper right), which would otherwise hide a peak.
+    chart.y_range.1 += 0.4 * (chart.y_range.1 - chart.y_range.0);
     for p in points {
         let y = p.summary[curves.y_column].as_f64().unwrap_or(f64::NAN);
         let group = p.values.get(1).copied().unwrap_or(0.0);
