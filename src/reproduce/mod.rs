@@ -144,22 +144,22 @@ fn run_or_draw(
     Ok(failed)
 }
 
-/// CPU seconds per simulated second of a swimmer point on one core: the mean of the six Fig. 6a landmarks
-/// of the sensitivity preset at the paper's resolution (45-138 s of CPU for 60 s each, mean 78 s; measured
-/// in issue 18's session). A point that stays nearly at rest costs the most: its wake stays by the body,
-/// out of reach of the coarsening. The default case alone takes 46 s for its 60 s.
-const CPU_PER_SIMULATED_SECOND: f64 = 1.3;
+/// CPU seconds per simulated second of a swimmer point on one core: the first 40 swimming points (V-bar
+/// above 0.01 m/s) of the full Fig. 6a sweep at the paper's resolution with the coarsening of issue 18
+/// (2,590 s of CPU for 2,400 s, 47-116 s a point of 60 s; measured in session 12). The default case alone
+/// takes 43 s for its 60 s.
+const CPU_PER_SIMULATED_SECOND: f64 = 1.1;
 
 /// The time step (s) at which [`CPU_PER_SIMULATED_SECOND`] and [`CPU_PER_SIMULATED_SECOND_AT_REST`] were
 /// measured (the paper's); a point at another dt costs in proportion to its steps.
 const PAPER_DT: f64 = 0.00125;
 
-/// CPU seconds per simulated second, over its whole run, of a point whose body stays nearly at rest: its
-/// wake stays beside the tail, within the coarsening's reach of no node, and the near-field sums over that
-/// cluster grow with the square of its particles (12,000-23,000 by the end). The mean of the first four such
-/// Fig. 6a points of the full sweep, one core: 915 s for 35.8 s (tau/T1 = 0.10, eta = 0.005 s), 3,248 s for
-/// 43.5 s (0.15), 2,115 s for 60 s (0.05), 1,383 s for 60 s (1.25, eta = 0.01 s): 7,661 s for 199 s.
-const CPU_PER_SIMULATED_SECOND_AT_REST: f64 = 38.0;
+/// CPU seconds per simulated second, over its whole run, of a point whose body does not swim (stays nearly
+/// at rest or beats in place): its wake stays by the body and the near-field sums over it cost more than a
+/// swimmer's, which leaves its wake behind. The first seven such points of the same sweep: 837 s for 327 s
+/// (41-190 s a point; before issue 18's coarsening, which now reaches 0.01 body lengths of the nodes instead
+/// of 0.05, they cost 651-3,248 s).
+const CPU_PER_SIMULATED_SECOND_AT_REST: f64 = 2.6;
 
 /// Says, before a swept figure's first point runs, how many points it will run and their expected CPU time
 /// (from [`CPU_PER_SIMULATED_SECOND`]); forwards everything to the command line's progress.
@@ -209,7 +209,7 @@ impl ExpectedCost {
     /// The expected CPU time of `to_run` points and the wall time at `jobs` parallel runs, as a sentence.
     fn estimate(&self, to_run: usize) -> String {
         let (shortest, longest) = self.run_length_s();
-        // The rates are the landmarks' at the paper's time step; a point's cost is its steps'.
+        // The rates are those measured at the paper's time step; a point's cost is its steps'.
         let per_step = PAPER_DT / self.case.numerics.dt;
         let cpu_s = |s: f64| to_run as f64 * s * CPU_PER_SIMULATED_SECOND * per_step;
         let span = if shortest < longest {
@@ -226,9 +226,9 @@ impl ExpectedCost {
         };
         format!(
             "{span}, at most about {} of wall time {} at a time, from {CPU_PER_SIMULATED_SECOND} CPU s per \
-             simulated second at dt = {PAPER_DT} s (in proportion to the steps at another), the mean of the Fig. 6a \
-             landmarks on one core; a point whose body stays at rest costs about {CPU_PER_SIMULATED_SECOND_AT_REST} \
-             CPU s per simulated second, up to {} more each",
+             simulated second at dt = {PAPER_DT} s (in proportion to the steps at another), the mean of \
+             swimming Fig. 6a points on one core; a point whose body does not swim costs about \
+             {CPU_PER_SIMULATED_SECOND_AT_REST} CPU s per simulated second, up to {} more each",
             hours_or_minutes(cpu_s(longest) / self.jobs.min(to_run.max(1)) as f64),
             self.jobs,
             hours_or_minutes(longest * (CPU_PER_SIMULATED_SECOND_AT_REST - CPU_PER_SIMULATED_SECOND) * per_step),
@@ -647,6 +647,35 @@ mod tests {
         assert!(e.contains("--finished-only") && e.contains("no point"), "{e}");
         assert!(!out.join("points").exists());
         let _ = std::fs::remove_dir_all(&out);
+    }
+
+    /// The full Fig. 6a preset's announcement: 180 points of 20.48 s (one window of 2^14 steps, after which a
+    /// body at rest stops) to 60 s each at the measured rate per simulated second, the wall time split over
+    /// the jobs; at half the time step the points cost twice as much.
+    #[test]
+    fn the_fig6a_preset_announces_its_cpu_time_from_its_points_durations_and_time_step() {
+        use super::{CPU_PER_SIMULATED_SECOND, CPU_PER_SIMULATED_SECOND_AT_REST, ExpectedCost, preset};
+        let text = preset(Figure::Fig6a, false).unwrap();
+        let sweep = crate::sweep::Sweep::from_toml_str(text, "fig6a", None).unwrap();
+        let out = std::path::Path::new("unused");
+        let announce = ExpectedCost::new(Figure::Fig6a, out, &sweep, 2, None);
+        let (points, window_s, duration_s) = (180.0, 16384.0 * 0.00125, 60.0);
+        let says = announce.estimate(180);
+        for expected in [
+            hours_or_minutes(points * window_s * CPU_PER_SIMULATED_SECOND),
+            hours_or_minutes(points * duration_s * CPU_PER_SIMULATED_SECOND),
+            hours_or_minutes(points * duration_s * CPU_PER_SIMULATED_SECOND / 2.0),
+            hours_or_minutes(duration_s * (CPU_PER_SIMULATED_SECOND_AT_REST - CPU_PER_SIMULATED_SECOND)),
+        ] {
+            assert!(says.contains(&expected), "{expected:?} not in {says:?}");
+        }
+        let mut fine = sweep.clone();
+        for p in &mut fine.points {
+            p.case.numerics.dt /= 2.0;
+        }
+        let says_fine = ExpectedCost::new(Figure::Fig6a, out, &fine, 2, None).estimate(180);
+        let doubled = hours_or_minutes(2.0 * points * duration_s * CPU_PER_SIMULATED_SECOND);
+        assert!(says_fine.contains(&doubled), "{doubled:?} not in {says_fine:?}");
     }
 
     #[test]
