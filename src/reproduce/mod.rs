@@ -349,6 +349,7 @@ pub fn reproduce(
                 &format!("{figure:?} (reproduced)"),
                 &curves,
                 &points,
+                figure == Figure::Fig7,
             )?;
             match failed {
                 0 => Ok(String::new()),

@@ -127,6 +127,44 @@ pub fn label_points(sweep: &Sweep, out: &Path) -> anyhow::Result<Vec<LabelledPoi
     Ok(points)
 }
 
+/// Replaces the chart's curves by those of the swimming points of each group, broken at the points that do not
+/// swim (a segment per run of swimmers, the legend entry on the first), and fits the y range to them and 0.
+fn swimmers_only(
+    chart: &mut crate::plot::LineChart,
+    groups: &[(f64, (u8, u8, u8))],
+    curves: &SweepCurves,
+    points: &[LabelledPoint],
+) {
+    let labels: Vec<String> = chart.series.iter().map(|s| s.label.clone()).collect();
+    chart.series.clear();
+    let (mut lo, mut hi) = (0.0f64, 0.0f64);
+    for (k, (g, colour)) in groups.iter().enumerate() {
+        let mut members: Vec<&LabelledPoint> = points
+            .iter()
+            .filter(|p| p.values.get(1).copied().unwrap_or(0.0).to_bits() == g.to_bits())
+            .collect();
+        members.sort_by(|a, b| a.values[0].total_cmp(&b.values[0]));
+        let mut label = labels.get(k).cloned().unwrap_or_default();
+        for run in members.split(|p| !p.labels.swims) {
+            let pts: Vec<(f64, f64)> = run
+                .iter()
+                .filter_map(|p| Some((p.values[0] * curves.x_scale, p.summary[curves.y_column].as_f64()?)))
+                .collect();
+            if pts.is_empty() {
+                continue;
+            }
+            for &(_, y) in &pts {
+                (lo, hi) = (lo.min(y), hi.max(y));
+            }
+            chart
+                .series
+                .push(crate::plot::Series::new(std::mem::take(&mut label), *colour, pts));
+        }
+    }
+    let span = (hi - lo).max(1e-12);
+    chart.y_range = (lo - 0.08 * span, hi + 0.08 * span);
+}
+
 /// The marker of a mode: a disc for mode 1, a triangle for 2, a square for 3 and above, a cross for a point
 /// that does not swim.
 fn marker_shape(labels: &RunLabels) -> MarkerShape {
@@ -140,18 +178,31 @@ fn marker_shape(labels: &RunLabels) -> MarkerShape {
 
 /// Draws `curves` of the sweep in `out` into `stem.{png,svg}` with a marker per labelled point: its shape
 /// the mode ([`marker_shape`]), its colour its curve's, filled when the window is quasi-steady.
+///
+/// `gait_only`: the y value belongs to a swimming gait (the period of Fig. 7), so it is drawn for the points
+/// that swim only, as curves broken where a point does not; those are crosses on the x axis (the dominant
+/// frequency of a body that does not swim can be that of its drift, T/T1 = 44 at one Fig. 6a point).
 pub fn plot_labelled(
     out: &Path,
     stem: &Path,
     title: &str,
     curves: &SweepCurves,
     points: &[LabelledPoint],
+    gait_only: bool,
 ) -> anyhow::Result<Vec<PathBuf>> {
     let (mut chart, groups) = sweep_curves_chart(out, title, curves)?;
+    if gait_only {
+        swimmers_only(&mut chart, &groups, curves, points);
+    }
     // Room above the data for the legend (six rows in the upper right), which would otherwise hide a peak.
     chart.y_range.1 += 0.4 * (chart.y_range.1 - chart.y_range.0);
     for p in points {
-        let y = p.summary[curves.y_column].as_f64().unwrap_or(f64::NAN);
+        let swims = p.labels.swims;
+        let y = match p.summary[curves.y_column].as_f64() {
+            Some(_) if gait_only && !swims => 0.0,
+            Some(y) => y,
+            None => f64::NAN,
+        };
         let group = p.values.get(1).copied().unwrap_or(0.0);
         let color = groups
             .iter()
@@ -263,12 +314,32 @@ mod tests {
             x_label: Some("tau / T1"),
             x_scale: 1.0,
         };
-        let files = plot_labelled(&out, &out.join("fig"), "test", &curves, &points).unwrap();
+        let files = plot_labelled(&out, &out.join("fig"), "test", &curves, &points, false).unwrap();
         let svg = std::fs::read_to_string(&files[1]).unwrap();
         for text in ["mode 1", "mode 2", "mode 3+", "hollow: window not quasi-steady"] {
             assert!(svg.contains(text), "{text}");
         }
         assert!(std::fs::read(&files[0]).unwrap().starts_with(b"\x89PNG"));
+
+        // A period belongs to a gait: the point that does not swim, given a drift's period, leaves the curves
+        // and the y range alone.
+        let mut points = points;
+        points[2].summary["period_over_t1"] = serde_json::json!(44.0);
+        let period = SweepCurves {
+            y_column: "period_over_t1",
+            y_label: "T / T1",
+            x_label: None,
+            x_scale: 1.0,
+        };
+        let mut chart = crate::plot::LineChart::new("t", "x", "y", (0.0, 3.0), (0.0, 50.0));
+        chart
+            .series
+            .push(crate::plot::Series::new("curve", (0, 0, 0), vec![(1.5, 44.0)]));
+        swimmers_only(&mut chart, &[(0.0, (0, 0, 0))], &period, &points);
+        let drawn: Vec<(f64, f64)> = chart.series.iter().flat_map(|c| c.points.clone()).collect();
+        assert_eq!(drawn, vec![(points[0].values[0], 1.0), (points[1].values[0], 1.0)]);
+        assert_eq!(chart.series[0].label, "curve");
+        assert!(chart.y_range.1 < 2.0, "{:?}", chart.y_range);
         std::fs::remove_dir_all(&out).unwrap();
     }
 }
