@@ -743,8 +743,8 @@ fn lattice_patch(side: f64, gap: f64, k: usize) -> (Particles, f64, f64) {
 
 #[test]
 fn coarsening_near_the_body_errs_at_second_order_in_the_spacing_and_within_its_bound() {
-    // A patch 3 core radii wide, its near edge 5 core radii behind the tail (within the 0.05 body lengths
-    // the default once left untouched, there 20 core radii). Replacing four by two keeps each cell's
+    // A patch 3 core radii wide, its near edge 5 core radii behind the tail (with the default core radius,
+    // 0.0125 body lengths: well inside the 0.05 the coarsening once left untouched). Replacing four by two keeps each cell's
     // circulation G and centroid c, so the field at a distance r > a from c (a: the cell's diagonal, which
     // bounds every old and new particle's distance from c) changes only through the cell's moments
     // M_n = sum g (z - c)^n, n >= 2: |dM_n| <= 2 J a^(n - 2) (the two keep J), so the velocity changes by at

@@ -144,11 +144,11 @@ fn run_or_draw(
     Ok(failed)
 }
 
-/// CPU seconds per simulated second of a swimmer point on one core: the first 40 swimming points (V-bar
-/// above 0.01 m/s) of the full Fig. 6a sweep at the paper's resolution with the coarsening of issue 18
-/// (2,590 s of CPU for 2,400 s, 47-116 s a point of 60 s; measured in session 12). The default case alone
-/// takes 43 s for its 60 s.
-const CPU_PER_SIMULATED_SECOND: f64 = 1.1;
+/// CPU seconds per simulated second of a swimmer point on one core: the 130 swimming points (V-bar above
+/// 0.01 m/s) of the full Fig. 6a sweep at the paper's resolution with the coarsening of issue 18 (9,116 s of
+/// CPU for 7,800 s, 41-198 s a point of 60 s; measured in session 12). The default case alone takes 43 s for
+/// its 60 s.
+const CPU_PER_SIMULATED_SECOND: f64 = 1.2;
 
 /// The time step (s) at which [`CPU_PER_SIMULATED_SECOND`] and [`CPU_PER_SIMULATED_SECOND_AT_REST`] were
 /// measured (the paper's); a point at another dt costs in proportion to its steps.
@@ -156,10 +156,10 @@ const PAPER_DT: f64 = 0.00125;
 
 /// CPU seconds per simulated second, over its whole run, of a point whose body does not swim (stays nearly
 /// at rest or beats in place): its wake stays by the body and the near-field sums over it cost more than a
-/// swimmer's, which leaves its wake behind. The first seven such points of the same sweep: 837 s for 327 s
-/// (41-190 s a point; before issue 18's coarsening, which now reaches 0.01 body lengths of the nodes instead
-/// of 0.05, they cost 651-3,248 s).
-const CPU_PER_SIMULATED_SECOND_AT_REST: f64 = 2.6;
+/// swimmer's, which leaves its wake behind. The 50 such points of the same sweep: 4,787 s for 2,196 s (25-190 s
+/// a point; before issue 18's coarsening, which now reaches 0.01 body lengths of the nodes instead of 0.05,
+/// the first of them cost 651-3,248 s).
+const CPU_PER_SIMULATED_SECOND_AT_REST: f64 = 2.2;
 
 /// Says, before a swept figure's first point runs, how many points it will run and their expected CPU time
 /// (from [`CPU_PER_SIMULATED_SECOND`]); forwards everything to the command line's progress.
