@@ -187,3 +187,64 @@ fn a_killed_sweep_resumes_without_rerunning_finished_points() {
     assert_eq!(timeseries(&out), timeseries(&dir.join("uninterrupted")));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// A finished point of another sweep of the same case (so the same id) is reused, not run again, and is
+/// this sweep's afterwards: its point.json and its row of results.csv name this sweep's keys and values.
+#[test]
+fn a_finished_point_of_another_sweep_of_the_same_case_is_reused() {
+    let dir = scratch("reuse");
+    let first = sweep_file(&dir, 1.0);
+    sweep(&first, &dir.join("first"), &[]);
+    let text = r#"
+[sweep]
+[[sweep.parameter]]
+key = "actuation.wave.frequency"
+values = [0.8, 1.2]
+[case]
+structure.elements = 6
+structure.damping = 0.005
+actuation.kind = "wave"
+numerics.duration = 1.0
+analysis.window_steps = 40
+output.timeseries_every = 4
+"#;
+    let second = dir.join("second.toml");
+    std::fs::write(&second, text).unwrap();
+    // The first sweep's point at 0.8 Hz, eta = 0.005 s: its first row.
+    let row = |out: &Path, i: usize| -> Vec<String> {
+        let text = std::fs::read_to_string(out.join("results.csv")).unwrap();
+        text.lines().nth(i).unwrap().split(',').map(str::to_string).collect()
+    };
+    let header = row(&dir.join("first"), 0);
+    let reused = row(&dir.join("first"), 1);
+    assert_eq!(header[3], "structure.damping");
+    assert_eq!((reused[2].as_str(), reused[3].as_str()), ("0.8", "0.005"));
+    let id = &reused[1];
+    let out = dir.join("second");
+    std::fs::create_dir_all(out.join("points")).unwrap();
+    let from = dir.join("first").join("points").join(id);
+    let to = out.join("points").join(id);
+    std::fs::create_dir_all(&to).unwrap();
+    for entry in std::fs::read_dir(&from).unwrap() {
+        let entry = entry.unwrap();
+        if entry.file_type().unwrap().is_file() {
+            std::fs::copy(entry.path(), to.join(entry.file_name())).unwrap();
+        }
+    }
+    let summary = to.join("summary.json");
+    let mtime = std::fs::metadata(&summary).unwrap().modified().unwrap();
+    sweep(&second, &out, &[]);
+    assert_eq!(std::fs::metadata(&summary).unwrap().modified().unwrap(), mtime, "rerun");
+    let meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(to.join("point.json")).unwrap()).unwrap();
+    assert_eq!(meta["keys"], serde_json::json!(["actuation.wave.frequency"]));
+    assert_eq!(meta["values"], serde_json::json!([0.8]));
+    let header = row(&out, 0);
+    let kept = row(&out, 1);
+    assert_eq!(header[2..4], ["actuation.wave.frequency", "status"]);
+    assert_eq!((&kept[1], kept[2].as_str(), kept[3].as_str()), (id, "0.8", "finished"));
+    // The reused point's results are the first sweep's, column for column after the swept keys.
+    assert_eq!(kept[4..], reused[5..]);
+    assert_eq!(row(&out, 2)[3], "finished");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

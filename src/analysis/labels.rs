@@ -27,16 +27,23 @@ pub const TAKEOVER_WINDOW_S: f64 = 2.56;
 pub const TAKEOVER_STEP_S: f64 = 0.1;
 
 /// A finished run's labels.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct RunLabels {
     /// The bending mode it swims in (1 the first), `None` without a dominant frequency.
     pub mode: Option<usize>,
-    /// Its dominant frequency over F1, the first fluid-loaded natural frequency of the free body.
+    /// Its dominant frequency over F1, the first fluid-loaded natural frequency of the free body (NaN, written
+    /// as JSON's null, when the run has none).
+    #[serde(deserialize_with = "nan_for_null")]
     pub frequency_over_f1: f64,
     /// V-bar above [`SWIMMING_SPEED`].
     pub swims: bool,
     /// When its final mode took over (s), `None` when it did not (see the module docs).
     pub takeover_s: Option<f64>,
+}
+
+/// A number that JSON wrote as null because it was not finite.
+fn nan_for_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(<Option<f64> as serde::Deserialize>::deserialize(d)?.unwrap_or(f64::NAN))
 }
 
 /// The mode (1-based) whose band holds `frequency_hz`, the bands cut at the midpoints of the increasing
@@ -83,6 +90,29 @@ mod tests {
     use super::*;
 
     const NATURAL: [f64; 3] = [1.08, 3.22, 6.77];
+
+    /// Labels written to JSON read back the same, a missing frequency (NaN, JSON's null) included.
+    #[test]
+    fn labels_survive_json() {
+        let labels = RunLabels {
+            mode: Some(2),
+            frequency_over_f1: 2.9814,
+            swims: true,
+            takeover_s: Some(12.5),
+        };
+        let back: RunLabels = serde_json::from_str(&serde_json::to_string(&labels).unwrap()).unwrap();
+        assert_eq!(back, labels);
+        let none = RunLabels {
+            mode: None,
+            frequency_over_f1: f64::NAN,
+            swims: false,
+            takeover_s: None,
+        };
+        let text = serde_json::to_string(&none).unwrap();
+        assert!(text.contains("\"frequency_over_f1\":null"), "{text}");
+        let back: RunLabels = serde_json::from_str(&text).unwrap();
+        assert!(back.frequency_over_f1.is_nan() && back.mode.is_none() && !back.swims && back.takeover_s.is_none());
+    }
 
     #[test]
     fn the_bands_are_cut_at_the_midpoints() {

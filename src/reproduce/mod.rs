@@ -346,7 +346,7 @@ pub fn reproduce(
             swept::plot_labelled(
                 out,
                 &out.join(&name),
-                &format!("{figure:?} (reproduced)"),
+                &swept_title(figure, points.len(), sweep.points.len()),
                 &curves,
                 &points,
                 figure == Figure::Fig7,
@@ -356,6 +356,15 @@ pub fn reproduce(
                 n => Err(failed_points(figure, out, n)),
             }
         }
+    }
+}
+
+/// The title of a swept figure drawn from `finished` of its `total` points: a sweep drawn before it is
+/// complete says so on its face.
+fn swept_title(figure: Figure, finished: usize, total: usize) -> String {
+    match finished == total {
+        true => format!("{figure:?} (reproduced)"),
+        false => format!("{figure:?} (reproduced; {finished} of {total} points finished)"),
     }
 }
 
@@ -369,10 +378,13 @@ fn load_run(dir: &Path, duration_s: f64) -> anyhow::Result<(SampledRun, serde_js
     let n = t.partition_point(|&t| t <= duration_s * (1.0 + 1e-12));
     let run = SampledRun::from_columns(&t[..n], &column("v_par_m_s")?[..n], &column("tail_lateral_m")?[..n])
         .with_context(|| format!("{}", path.display()))?;
-    let summary_path = dir.join("summary.json");
-    let text = std::fs::read_to_string(&summary_path).with_context(|| format!("reading {}", summary_path.display()))?;
-    let summary = serde_json::from_str(&text).with_context(|| format!("{}", summary_path.display()))?;
-    Ok((run, summary))
+    Ok((run, read_json(&dir.join("summary.json"))?))
+}
+
+/// The JSON file at `path`, parsed as a `T`.
+fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> anyhow::Result<T> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    serde_json::from_str(&text).with_context(|| format!("{}", path.display()))
 }
 
 /// Table 1 at the paper's resolution and refined, next to the paper's values; returns the table.
@@ -653,6 +665,15 @@ mod tests {
     /// The full Fig. 6a preset's announcement: 180 points of 20.48 s (one window of 2^14 steps, after which a
     /// body at rest stops) to 60 s each at the measured rate per simulated second, the wall time split over
     /// the jobs; at half the time step the points cost twice as much.
+    #[test]
+    fn a_partly_finished_sweep_is_titled_as_one() {
+        assert_eq!(swept_title(Figure::Fig5, 81, 81), "Fig5 (reproduced)");
+        assert_eq!(
+            swept_title(Figure::Fig6b, 60, 300),
+            "Fig6b (reproduced; 60 of 300 points finished)"
+        );
+    }
+
     #[test]
     fn the_fig6a_preset_announces_its_cpu_time_from_its_points_durations_and_time_step() {
         use super::{CPU_PER_SIMULATED_SECOND, CPU_PER_SIMULATED_SECOND_AT_REST, ExpectedCost, preset};

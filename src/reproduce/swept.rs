@@ -61,8 +61,14 @@ impl NaturalFrequencies {
     }
 }
 
+/// The file of a point's labels, beside its `summary.json`.
+const LABELS_FILE: &str = "labels.json";
+
 /// Labels every finished point of `sweep` in `out` (a point is finished when its `summary.json` exists)
-/// and writes `out/labels.csv`; returns the labelled points in the sweep's order.
+/// and writes `out/labels.csv`; returns the labelled points in the sweep's order. A point's labels are
+/// computed from its `timeseries.csv` and written to its `labels.json`; a point kept without its time series
+/// (as the committed results under `results/` are, the series being too large to keep) has its labels read
+/// back from that file, so a figure can be redrawn, or a sweep continued elsewhere, from the small files.
 pub fn label_points(sweep: &Sweep, out: &Path) -> anyhow::Result<Vec<LabelledPoint>> {
     let mut natural = NaturalFrequencies(Vec::new());
     let mut points = Vec::new();
@@ -71,14 +77,24 @@ pub fn label_points(sweep: &Sweep, out: &Path) -> anyhow::Result<Vec<LabelledPoi
             continue;
         }
         let dir = crate::sweep::point_dir(out, p);
-        let (series, summary) = super::load_run(&dir, f64::INFINITY)?;
-        let number = |k: &str| summary[k].as_f64().unwrap_or(f64::NAN);
-        let labels = label_run(
-            number("mean_velocity"),
-            number("frequency_hz"),
-            &series,
-            natural.of(&p.case)?,
-        );
+        let kept = dir.join(LABELS_FILE);
+        let (labels, summary) = match dir.join("timeseries.csv").exists() || !kept.exists() {
+            true => {
+                let (series, summary) = super::load_run(&dir, f64::INFINITY)?;
+                let number = |k: &str| summary[k].as_f64().unwrap_or(f64::NAN);
+                let labels = label_run(
+                    number("mean_velocity"),
+                    number("frequency_hz"),
+                    &series,
+                    natural.of(&p.case)?,
+                );
+                let json = serde_json::to_string(&labels).expect("labels serialise");
+                crate::io::write_atomic(&kept, json.as_bytes())
+                    .with_context(|| format!("writing {}", kept.display()))?;
+                (labels, summary)
+            }
+            false => (super::read_json(&kept)?, super::read_json(&dir.join("summary.json"))?),
+        };
         points.push(LabelledPoint {
             id: p.id.clone(),
             values: p.values.clone(),
@@ -297,6 +313,16 @@ mod tests {
         assert!(rows[1][takeover].is_empty() && rows[3][takeover].is_empty());
         let ratio: f64 = rows[2][col("frequency_over_f1")].parse().unwrap();
         assert!((ratio - f2 / f1).abs() < 1e-12);
+
+        // A point kept without its time series, as a committed result is, keeps its labels from labels.json.
+        let csv = std::fs::read(out.join("labels.csv")).unwrap();
+        std::fs::remove_file(dir(1).join("timeseries.csv")).unwrap();
+        let again = label_points(&sweep, &out).unwrap();
+        assert_eq!(again[1].labels, points[1].labels);
+        assert_eq!(std::fs::read(out.join("labels.csv")).unwrap(), csv);
+        std::fs::remove_file(dir(1).join("labels.json")).unwrap();
+        assert!(label_points(&sweep, &out).is_err());
+        write_point(&dir(1), f1, f2, 15.0, 1.3, false);
 
         let mut results = String::from("index,id,actuation.feedback.delay_over_t1,status,mean_velocity\n");
         for (i, p) in sweep.points.iter().enumerate() {

@@ -96,11 +96,17 @@ pub fn run_sweep(sweep: &Sweep, options: &SweepOptions) -> Result<Vec<(usize, Po
         None => sweep.distinct(),
     };
     let keys: Vec<String> = sweep.parameters.iter().map(|p| p.key.clone()).collect();
-    let todo: Vec<&Point> = points
+    let (todo, kept): (Vec<&Point>, Vec<&Point>) = points
         .iter()
-        .copied()
-        .filter(|p| needs_run(&options.out, p, options.retry_failed))
-        .collect();
+        .partition(|p| needs_run(&options.out, p, options.retry_failed));
+    // A point kept from another sweep of the same case (the id is the case's) is this sweep's now.
+    for p in kept {
+        let dir = point_dir(&options.out, p);
+        let meta = point_meta(p, &keys);
+        if read_json(&dir.join(POINT_FILE)).as_ref() != Some(&meta) {
+            io::write_atomic(&dir.join(POINT_FILE), meta.to_string().as_bytes())?;
+        }
+    }
     let done = AtomicUsize::new(0);
     let total = todo.len();
     let progress = options.progress.as_deref().unwrap_or(&());
@@ -196,10 +202,17 @@ fn needs_run(out: &Path, p: &Point, retry_failed: bool) -> bool {
     !(is_finished(out, p) || (!retry_failed && point_dir(out, p).join("error.txt").exists()))
 }
 
+/// A point's file of its place in the sweep, `points/<id>/point.json`.
+const POINT_FILE: &str = "point.json";
+
+/// What `point.json` says of point `p` of a sweep of `keys`.
+fn point_meta(p: &Point, keys: &[String]) -> serde_json::Value {
+    serde_json::json!({ "index": p.index, "id": p.id, "keys": keys, "values": p.values })
+}
+
 fn run_point(out: &Path, p: &Point, keys: &[String]) -> PointOutcome {
     let dir = point_dir(out, p);
-    let meta = serde_json::json!({ "index": p.index, "id": p.id, "keys": keys, "values": p.values });
-    if let Err(e) = io::write_atomic(&dir.join("point.json"), meta.to_string().as_bytes()) {
+    if let Err(e) = io::write_atomic(&dir.join(POINT_FILE), point_meta(p, keys).to_string().as_bytes()) {
         return PointOutcome::Failed(e.to_string());
     }
     let _ = std::fs::remove_file(dir.join("error.txt"));
@@ -275,7 +288,7 @@ pub fn collect_points(out: &Path) -> Result<Collected, OutputError> {
             source,
         })?
         .flatten()
-        .filter(|e| e.path().join("point.json").is_file())
+        .filter(|e| e.path().join(POINT_FILE).is_file())
         .map(|e| e.file_name().to_string_lossy().into_owned())
         .collect();
     let numbers = |v: &serde_json::Value| -> Vec<f64> {
@@ -305,7 +318,7 @@ pub fn collect_points(out: &Path) -> Result<Collected, OutputError> {
         }
         None => {
             for d in &dirs {
-                let Some(meta) = read_json(&points.join(d).join("point.json")) else {
+                let Some(meta) = read_json(&points.join(d).join(POINT_FILE)) else {
                     continue;
                 };
                 if keys.is_empty() {
