@@ -308,21 +308,7 @@ pub fn reproduce(
         }
         Figure::WakeAccuracy => wake_accuracy::wake_accuracy(out, quick, jobs, progress),
         Figure::Onset => {
-            let args = crate::cli::onset::Args {
-                case: None,
-                out: out.to_path_buf(),
-                tau_over_t1: if quick { "0.05:3:0.05" } else { "0.02:3:0.01" }.to_string(),
-                gain: Some(vec![2.5, 3.25, 5.0, 6.25, 7.5]),
-                damping: Some(vec![0.005, 0.01, 0.02]),
-                modes: 4,
-                speed: 0.0,
-                wake_panels: 100,
-                force: false,
-                measure: None,
-                measure_modes: vec![1, 2],
-                measure_duration: 8.0,
-                no_calibration: false,
-            };
+            let args = onset_args(out, quick)?;
             crate::cli::onset::run_claimed(&args, |_| Ok(()))?;
             Ok(String::new())
         }
@@ -357,6 +343,30 @@ pub fn reproduce(
             }
         }
     }
+}
+
+/// The `swimfsi onset` arguments of the onset item: the paper's Fig. 6 grid (gains 2.5-7.5 N m/rad, the three
+/// dampings, tau/T1 every 0.01, or 0.05 `quick`), every other option the command's own default.
+fn onset_args(out: &Path, quick: bool) -> anyhow::Result<crate::cli::onset::Args> {
+    #[derive(clap::Parser)]
+    struct Onset {
+        #[command(flatten)]
+        args: crate::cli::onset::Args,
+    }
+    let grid = if quick { "0.05:3:0.05" } else { "0.02:3:0.01" };
+    let argv: [&std::ffi::OsStr; 9] = [
+        "onset".as_ref(),
+        "--out".as_ref(),
+        out.as_os_str(),
+        "--tau-over-t1".as_ref(),
+        grid.as_ref(),
+        "--gain".as_ref(),
+        "2.5,3.25,5.0,6.25,7.5".as_ref(),
+        "--damping".as_ref(),
+        "0.005,0.01,0.02".as_ref(),
+    ];
+    let onset = <Onset as clap::Parser>::try_parse_from(argv).context("the onset item's arguments")?;
+    Ok(onset.args)
 }
 
 /// The title of a swept figure drawn from `finished` of its `total` points: a sweep drawn before it is
@@ -641,7 +651,7 @@ fn fig4(sweep: &Sweep, out: &Path) -> anyhow::Result<String> {
 
 #[cfg(test)]
 mod tests {
-    use super::{Figure, hours_or_minutes, refined_peak, reproduce};
+    use super::{Figure, hours_or_minutes, refined_peak, reproduce, swept_title};
 
     /// `--finished-only` runs nothing: it refuses an item that is not a sweep, and a directory without a
     /// finished point, saying so.
@@ -665,6 +675,42 @@ mod tests {
     /// The full Fig. 6a preset's announcement: 180 points of 20.48 s (one window of 2^14 steps, after which a
     /// body at rest stops) to 60 s each at the measured rate per simulated second, the wall time split over
     /// the jobs; at half the time step the points cost twice as much.
+    /// The onset item sets the grid and leaves every other option at the command's default.
+    #[test]
+    fn the_onset_item_sets_its_grid_and_keeps_the_command_defaults() {
+        let out = std::path::Path::new("some dir");
+        let args = super::onset_args(out, false).unwrap();
+        assert_eq!(args.out, out);
+        assert_eq!(args.tau_over_t1, "0.02:3:0.01");
+        assert_eq!(args.gain, Some(vec![2.5, 3.25, 5.0, 6.25, 7.5]));
+        assert_eq!(args.damping, Some(vec![0.005, 0.01, 0.02]));
+        assert_eq!(super::onset_args(out, true).unwrap().tau_over_t1, "0.05:3:0.05");
+        #[derive(clap::Parser)]
+        struct Bare {
+            #[command(flatten)]
+            args: crate::cli::onset::Args,
+        }
+        let bare = <Bare as clap::Parser>::parse_from(["onset", "--out", "some dir"]).args;
+        assert_eq!(
+            (args.case, args.modes, args.speed, args.wake_panels, args.force),
+            (bare.case, bare.modes, bare.speed, bare.wake_panels, bare.force)
+        );
+        assert_eq!(
+            (
+                args.measure,
+                args.measure_modes,
+                args.measure_duration,
+                args.no_calibration
+            ),
+            (
+                bare.measure,
+                bare.measure_modes,
+                bare.measure_duration,
+                bare.no_calibration
+            )
+        );
+    }
+
     #[test]
     fn a_partly_finished_sweep_is_titled_as_one() {
         assert_eq!(swept_title(Figure::Fig5, 81, 81), "Fig5 (reproduced)");

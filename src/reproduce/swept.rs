@@ -176,6 +176,10 @@ fn swimmers_only(
                 .series
                 .push(crate::plot::Series::new(std::mem::take(&mut label), *colour, pts));
         }
+        if !label.is_empty() {
+            // A group none of whose points swims keeps its legend entry.
+            chart.series.push(crate::plot::Series::new(label, *colour, Vec::new()));
+        }
     }
     let span = (hi - lo).max(1e-12);
     chart.y_range = (lo - 0.08 * span, hi + 0.08 * span);
@@ -361,10 +365,16 @@ mod tests {
         chart
             .series
             .push(crate::plot::Series::new("curve", (0, 0, 0), vec![(1.5, 44.0)]));
-        swimmers_only(&mut chart, &[(0.0, (0, 0, 0))], &period, &points);
+        chart
+            .series
+            .push(crate::plot::Series::new("no point", (9, 9, 9), Vec::new()));
+        swimmers_only(&mut chart, &[(0.0, (0, 0, 0)), (1.0, (9, 9, 9))], &period, &points);
         let drawn: Vec<(f64, f64)> = chart.series.iter().flat_map(|c| c.points.clone()).collect();
         assert_eq!(drawn, vec![(points[0].values[0], 1.0), (points[1].values[0], 1.0)]);
         assert_eq!(chart.series[0].label, "curve");
+        // A group without a swimming point (here without any point) keeps its legend entry.
+        let last = chart.series.last().unwrap();
+        assert_eq!((last.label.as_str(), last.points.len()), ("no point", 0));
         assert!(chart.y_range.1 < 2.0, "{:?}", chart.y_range);
         std::fs::remove_dir_all(&out).unwrap();
     }
