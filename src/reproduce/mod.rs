@@ -227,8 +227,9 @@ impl ExpectedCost {
         format!(
             "{span}, at most about {} of wall time {} at a time, from {CPU_PER_SIMULATED_SECOND} CPU s per \
              simulated second at dt = {PAPER_DT} s (in proportion to the steps at another), the mean of \
-             swimming Fig. 6a points on one core; a point whose body does not swim costs about \
-             {CPU_PER_SIMULATED_SECOND_AT_REST} CPU s per simulated second, up to {} more each",
+             swimming Fig. 6a points on one core of session 12's machine (a slower machine takes longer); a \
+             point whose body does not swim costs about {CPU_PER_SIMULATED_SECOND_AT_REST} CPU s per simulated \
+             second, up to {} more each",
             hours_or_minutes(cpu_s(longest) / self.jobs.min(to_run.max(1)) as f64),
             self.jobs,
             hours_or_minutes(longest * (CPU_PER_SIMULATED_SECOND_AT_REST - CPU_PER_SIMULATED_SECOND) * per_step),
@@ -238,14 +239,21 @@ impl ExpectedCost {
 
 impl SweepProgress for ExpectedCost {
     fn start(&self, points: usize, to_run: usize) {
-        eprintln!(
-            "{:?}: {points} points in {}, {} already done; {to_run} to run. Expected: {}. The sweep is \
-             resumable: rerun the command to continue.",
-            self.figure,
-            self.out.display(),
-            points - to_run,
-            self.estimate(to_run),
-        );
+        match to_run {
+            0 => eprintln!(
+                "{:?}: {points} points in {}, all done before; nothing to run.",
+                self.figure,
+                self.out.display()
+            ),
+            _ => eprintln!(
+                "{:?}: {points} points in {}, {} already done; {to_run} to run. Expected: {}. The sweep is \
+                 resumable: rerun the command to continue.",
+                self.figure,
+                self.out.display(),
+                points - to_run,
+                self.estimate(to_run),
+            ),
+        }
         if let Some(p) = &self.inner {
             p.start(points, to_run);
         }
