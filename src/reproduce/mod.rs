@@ -356,11 +356,6 @@ pub fn reproduce(
 /// The `swimfsi onset` arguments of the onset item: the paper's Fig. 6 grid (gains 2.5-7.5 N m/rad, the three
 /// dampings, tau/T1 every 0.01, or 0.05 `quick`), every other option the command's own default.
 fn onset_args(out: &Path, quick: bool) -> anyhow::Result<crate::cli::onset::Args> {
-    #[derive(clap::Parser)]
-    struct Onset {
-        #[command(flatten)]
-        args: crate::cli::onset::Args,
-    }
     let grid = if quick { "0.05:3:0.05" } else { "0.02:3:0.01" };
     let argv: [&std::ffi::OsStr; 9] = [
         "onset".as_ref(),
@@ -373,8 +368,15 @@ fn onset_args(out: &Path, quick: bool) -> anyhow::Result<crate::cli::onset::Args
         "--damping".as_ref(),
         "0.005,0.01,0.02".as_ref(),
     ];
-    let onset = <Onset as clap::Parser>::try_parse_from(argv).context("the onset item's arguments")?;
+    let onset = <OnsetCommand as clap::Parser>::try_parse_from(argv).context("the onset item's arguments")?;
     Ok(onset.args)
+}
+
+/// `swimfsi onset`'s arguments as a command of their own, parsed with the command's defaults.
+#[derive(clap::Parser)]
+struct OnsetCommand {
+    #[command(flatten)]
+    args: crate::cli::onset::Args,
 }
 
 /// The title of a swept figure drawn from `finished` of its `total` points: a sweep drawn before it is
@@ -680,9 +682,6 @@ mod tests {
         let _ = std::fs::remove_dir_all(&out);
     }
 
-    /// The full Fig. 6a preset's announcement: 180 points of 20.48 s (one window of 2^14 steps, after which a
-    /// body at rest stops) to 60 s each at the measured rate per simulated second, the wall time split over
-    /// the jobs; at half the time step the points cost twice as much.
     /// The onset item sets the grid and leaves every other option at the command's default.
     #[test]
     fn the_onset_item_sets_its_grid_and_keeps_the_command_defaults() {
@@ -693,12 +692,7 @@ mod tests {
         assert_eq!(args.gain, Some(vec![2.5, 3.25, 5.0, 6.25, 7.5]));
         assert_eq!(args.damping, Some(vec![0.005, 0.01, 0.02]));
         assert_eq!(super::onset_args(out, true).unwrap().tau_over_t1, "0.05:3:0.05");
-        #[derive(clap::Parser)]
-        struct Bare {
-            #[command(flatten)]
-            args: crate::cli::onset::Args,
-        }
-        let bare = <Bare as clap::Parser>::parse_from(["onset", "--out", "some dir"]).args;
+        let bare = <super::OnsetCommand as clap::Parser>::parse_from(["onset", "--out", "some dir"]).args;
         assert_eq!(
             (args.case, args.modes, args.speed, args.wake_panels, args.force),
             (bare.case, bare.modes, bare.speed, bare.wake_panels, bare.force)
@@ -728,6 +722,9 @@ mod tests {
         );
     }
 
+    /// The full Fig. 6a preset's announcement: 180 points of 20.48 s (one window of 2^14 steps, after which a
+    /// body at rest stops) to 60 s each at the measured rate per simulated second, the wall time split over
+    /// the jobs; at half the time step the points cost twice as much.
     #[test]
     fn the_fig6a_preset_announces_its_cpu_time_from_its_points_durations_and_time_step() {
         use super::{CPU_PER_SIMULATED_SECOND, CPU_PER_SIMULATED_SECOND_AT_REST, ExpectedCost, preset};

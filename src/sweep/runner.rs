@@ -96,11 +96,12 @@ pub fn run_sweep(sweep: &Sweep, options: &SweepOptions) -> Result<Vec<(usize, Po
         None => sweep.distinct(),
     };
     let keys: Vec<String> = sweep.parameters.iter().map(|p| p.key.clone()).collect();
-    let (todo, kept): (Vec<&Point>, Vec<&Point>) = points
+    let (todo, skipped): (Vec<&Point>, Vec<&Point>) = points
         .iter()
         .partition(|p| needs_run(&options.out, p, options.retry_failed));
-    // A point kept from another sweep of the same case (the id is the case's) is this sweep's now.
-    for p in kept {
+    // A point not run now keeps this sweep's point.json: one taken over from another sweep of the same case
+    // (the id is the case's) is this sweep's now.
+    for p in skipped {
         let dir = point_dir(&options.out, p);
         let meta = point_meta(p, &keys);
         if read_json(&dir.join(POINT_FILE)).as_ref() != Some(&meta) {
