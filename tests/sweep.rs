@@ -85,11 +85,35 @@ fn timeseries(out: &Path) -> Vec<(String, Vec<u8>)> {
     v
 }
 
+/// A serial sweep runs its points coarse to fine: on the 3 x 2 grid the frequency axis's ends (indices 0, 2,
+/// 3, 5), then its midpoint (1, 4).
 #[test]
 fn parallel_results_are_bit_identical_to_serial_ones() {
     let dir = scratch("parallel");
     let file = sweep_file(&dir, 0.1);
-    sweep(&file, &dir.join("serial"), &["--jobs", "1"]);
+    let serial = Command::new(EXE)
+        .arg("sweep")
+        .arg(&file)
+        .arg("--out")
+        .arg(dir.join("serial"))
+        .args(["--jobs", "1"])
+        .output()
+        .unwrap();
+    assert!(serial.status.success());
+    let listed: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("serial/sweep.json")).unwrap()).unwrap();
+    let id_of = |index: u64| {
+        let points = listed["points"].as_array().unwrap();
+        let p = points.iter().find(|p| p["index"] == index).unwrap();
+        p["id"].as_str().unwrap().to_string()
+    };
+    let reported: Vec<String> = String::from_utf8_lossy(&serial.stderr)
+        .lines()
+        .filter(|l| l.starts_with("point "))
+        .filter_map(|l| Some(l.split_once(" (")?.1.split_once(')')?.0.to_string()))
+        .collect();
+    let expected: Vec<String> = [0, 2, 3, 5, 1, 4].into_iter().map(id_of).collect();
+    assert_eq!(reported, expected);
     sweep(&file, &dir.join("parallel"), &["--jobs", "2"]);
     assert_eq!(results(&dir.join("serial")), results(&dir.join("parallel")));
     assert_eq!(timeseries(&dir.join("serial")), timeseries(&dir.join("parallel")));

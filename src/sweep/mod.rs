@@ -300,6 +300,29 @@ impl Sweep {
         self.points.iter().filter(|p| seen.insert(p.id.as_str())).collect()
     }
 
+    /// `points` in the order a sweep runs them: coarse to fine on every axis, so that a sweep stopped part
+    /// way has spread its finished points evenly over each parameter's whole range. A point's level is the
+    /// largest of its indices' levels (`axis_level`); within a level, sweep order.
+    pub fn coarse_to_fine<'a>(&self, mut points: Vec<&'a Point>) -> Vec<&'a Point> {
+        points.sort_by_key(|p| (self.level(p.index), p.index));
+        points
+    }
+
+    /// The level of the point at `index`: the largest of its indices' levels on the axes.
+    fn level(&self, index: usize) -> u32 {
+        let mut rest = index;
+        self.parameters
+            .iter()
+            .map(|p| {
+                let n = p.values.len();
+                let i = rest % n;
+                rest /= n;
+                axis_level(i, n)
+            })
+            .max()
+            .unwrap_or(0)
+    }
+
     /// The requested points that are an earlier point after snapping: (index, index of the point it is).
     pub fn duplicates(&self) -> Vec<(usize, usize)> {
         let mut first = std::collections::HashMap::new();
@@ -420,6 +443,17 @@ fn set_key(t: &mut toml::Table, dotted: &str, value: toml::Value) {
     cur.insert(last.to_string(), value);
 }
 
+/// The refinement level of index `i` on an axis of `n` values: the two ends are level 0, and an inner
+/// index is level K - (trailing zero bits of i), K the least with 2^K >= n - 1: the midpoint of a
+/// 2^K + 1 axis is level 1, its quarter points level 2, and so on to the odd indices at level K.
+fn axis_level(i: usize, n: usize) -> u32 {
+    if i == 0 || i + 1 >= n {
+        return 0;
+    }
+    let k = usize::BITS - (n - 2).leading_zeros();
+    k - i.trailing_zeros()
+}
+
 /// A point's id: a stable 64-bit FNV-1a hash of the effective case's TOML, as 16 hex digits
 /// ([`crate::run::case_id`]; finished points of a sweep are found again by it, so it must not change for an
 /// unchanged case).
@@ -467,6 +501,37 @@ numerics.duration = 30.0
             .collect();
         seen.sort();
         assert_eq!(seen, (0..6).collect::<Vec<_>>());
+    }
+
+    /// The order of a sweep with these axes' value counts (first fastest), by point index.
+    fn order(counts: &[usize]) -> Vec<usize> {
+        let mut text = String::from("[sweep]\n");
+        for (k, n) in counts.iter().enumerate() {
+            let key = ["actuation.wave.frequency", "structure.damping"][k];
+            let values: Vec<String> = (1..=*n).map(|v| format!("{}", 0.001 * v as f64)).collect();
+            text += &format!(
+                "[[sweep.parameter]]\nkey = \"{key}\"\nvalues = [{}]\n",
+                values.join(", ")
+            );
+        }
+        let s = Sweep::from_toml_str(&text, "t", None).unwrap();
+        s.coarse_to_fine(s.distinct()).iter().map(|p| p.index).collect()
+    }
+
+    #[test]
+    fn points_run_coarse_to_fine() {
+        // Ends, midpoint, quarter points, then the odd indices.
+        assert_eq!(order(&[9]), [0, 8, 4, 2, 6, 1, 3, 5, 7]);
+        // Not a power of two plus one: the bisection of 0..=8 cut at the last index.
+        assert_eq!(order(&[7]), [0, 6, 4, 2, 1, 3, 5]);
+        assert_eq!(order(&[2]), [0, 1]);
+        assert_eq!(order(&[1]), [0]);
+        // Two axes: the corners, then the points at the middle of either axis, in sweep order.
+        assert_eq!(order(&[3, 3]), [0, 2, 6, 8, 1, 3, 4, 5, 7]);
+        // Every point runs once.
+        let mut all = order(&[27, 3]);
+        all.sort();
+        assert_eq!(all, (0..81).collect::<Vec<_>>());
     }
 
     #[test]

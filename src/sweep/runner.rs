@@ -8,10 +8,9 @@ use super::{Point, Sweep};
 use crate::Case;
 use crate::io::{self, OutputError};
 use crate::run::{RunControl, RunError, RunOptions, RunSummary, resume_run, run_case};
-use rayon::prelude::*;
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
 use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
 
 /// How to run a sweep.
 #[derive(Clone)]
@@ -82,7 +81,8 @@ const RESULT_FIELDS: [&str; 14] = [
     "cpu_time_s",
 ];
 
-/// Runs the missing points of `sweep` (or of its shard) and rebuilds `results.csv`. Returns the outcome of
+/// Runs the missing points of `sweep` (or of its shard), coarse to fine ([`Sweep::coarse_to_fine`]: a sweep
+/// stopped part way has covered every axis evenly), and rebuilds `results.csv`. Returns the outcome of
 /// each distinct point of the shard ([`Sweep::distinct`]; a duplicate after snapping runs once, under the
 /// first index that names it).
 ///
@@ -91,10 +91,10 @@ const RESULT_FIELDS: [&str; 14] = [
 /// out, and counted by [`collect_points`]).
 pub fn run_sweep(sweep: &Sweep, options: &SweepOptions) -> Result<Vec<(usize, PointOutcome)>, OutputError> {
     claim_sweep_dir(&options.out, sweep)?;
-    let points: Vec<&Point> = match options.shard {
+    let points: Vec<&Point> = sweep.coarse_to_fine(match options.shard {
         Some((i, n)) => sweep.shard(i, n),
         None => sweep.distinct(),
-    };
+    });
     let keys: Vec<String> = sweep.parameters.iter().map(|p| p.key.clone()).collect();
     let (todo, skipped): (Vec<&Point>, Vec<&Point>) = points
         .iter()
@@ -116,19 +116,26 @@ pub fn run_sweep(sweep: &Sweep, options: &SweepOptions) -> Result<Vec<(usize, Po
         .num_threads(options.jobs.max(1))
         .build()
         .expect("thread pool");
-    let outcomes: Vec<(usize, PointOutcome)> = pool.install(|| {
-        todo.par_iter()
-            .with_max_len(1)
-            .map(|p| {
-                let outcome = run_point(&options.out, p, &keys);
-                let k = done.fetch_add(1, Ordering::Relaxed) + 1;
-                progress.point(k, total, &p.id, &outcome);
-                (p.index, outcome)
-            })
-            .collect()
+    // Each worker takes the next point of the coarse-to-fine order, so points start in that order.
+    let next = AtomicUsize::new(0);
+    let outcomes = Mutex::new(Vec::with_capacity(total));
+    pool.scope(|s| {
+        for _ in 0..options.jobs.max(1).min(total) {
+            s.spawn(|_| {
+                while let Some(p) = todo.get(next.fetch_add(1, Ordering::Relaxed)) {
+                    let outcome = run_point(&options.out, p, &keys);
+                    let k = done.fetch_add(1, Ordering::Relaxed) + 1;
+                    progress.point(k, total, &p.id, &outcome);
+                    outcomes
+                        .lock()
+                        .unwrap_or_else(|e| e.into_inner())
+                        .push((p.index, outcome));
+                }
+            });
+        }
     });
     progress.finish();
-    let mut all: Vec<(usize, PointOutcome)> = outcomes;
+    let mut all: Vec<(usize, PointOutcome)> = outcomes.into_inner().unwrap_or_else(|e| e.into_inner());
     for p in points {
         if !all.iter().any(|(i, _)| *i == p.index) {
             all.push((p.index, PointOutcome::Skipped));
