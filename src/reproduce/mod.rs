@@ -162,12 +162,15 @@ const PAPER_DT: f64 = 0.00125;
 const CPU_PER_SIMULATED_SECOND_AT_REST: f64 = 2.2;
 
 /// Says, before a swept figure's first point runs, how many points it will run and their expected CPU time
-/// (from [`CPU_PER_SIMULATED_SECOND`]); forwards everything to the command line's progress.
+/// (from the CPU time of the points already finished in the directory, or before any has, from
+/// [`CPU_PER_SIMULATED_SECOND`]); forwards everything to the command line's progress.
 struct ExpectedCost {
     figure: Figure,
     out: std::path::PathBuf,
     /// A point's case: its duration, stopping rule and window bound a point's length.
     case: Case,
+    /// The finished points of the sweep in `out` that say their CPU time: how many, and their mean (s).
+    finished: Option<(usize, f64)>,
     jobs: usize,
     inner: Option<Arc<dyn SweepProgress>>,
 }
@@ -175,10 +178,20 @@ struct ExpectedCost {
 impl ExpectedCost {
     /// The announcement of `sweep` run into `out` by `jobs` parallel runs, forwarding to `inner`.
     fn new(figure: Figure, out: &Path, sweep: &Sweep, jobs: usize, inner: Option<Arc<dyn SweepProgress>>) -> Self {
+        let cpu: Vec<f64> = sweep
+            .distinct()
+            .iter()
+            .filter_map(|p| {
+                let summary: serde_json::Value =
+                    read_json(&crate::sweep::point_dir(out, p).join("summary.json")).ok()?;
+                summary["cpu_time_s"].as_f64()
+            })
+            .collect();
         ExpectedCost {
             figure,
             out: out.to_path_buf(),
             case: sweep.points.first().map(|p| p.case.clone()).unwrap_or_default(),
+            finished: (!cpu.is_empty()).then(|| (cpu.len(), cpu.iter().sum::<f64>() / cpu.len() as f64)),
             jobs: jobs.max(1),
             inner,
         }
@@ -208,6 +221,19 @@ fn hours_or_minutes(seconds: f64) -> String {
 impl ExpectedCost {
     /// The expected CPU time of `to_run` points and the wall time at `jobs` parallel runs, as a sentence.
     fn estimate(&self, to_run: usize) -> String {
+        let jobs = self.jobs.min(to_run.max(1));
+        if let Some((count, mean_s)) = self.finished {
+            // The sweep's own points know what the Fig. 6a rates below do not: the figure's actuation (a slow
+            // travelling wave keeps its wake near the body, whose near-field sums are the cost) and the machine.
+            return format!(
+                "about {} of CPU, {} of wall time {} at a time, from the mean CPU time of the {count} points \
+                 finished in {} ({mean_s:.0} s a point, on the machine that ran them)",
+                hours_or_minutes(to_run as f64 * mean_s),
+                hours_or_minutes(to_run as f64 * mean_s / jobs as f64),
+                self.jobs,
+                self.out.display(),
+            );
+        }
         let (shortest, longest) = self.run_length_s();
         // The rates are those measured at the paper's time step; a point's cost is its steps'.
         let per_step = PAPER_DT / self.case.numerics.dt;
@@ -230,7 +256,7 @@ impl ExpectedCost {
              swimming Fig. 6a points on one core of session 12's machine (a slower machine takes longer); a \
              point whose body does not swim costs about {CPU_PER_SIMULATED_SECOND_AT_REST} CPU s per simulated \
              second, up to {} more each",
-            hours_or_minutes(cpu_s(longest) / self.jobs.min(to_run.max(1)) as f64),
+            hours_or_minutes(cpu_s(longest) / jobs as f64),
             self.jobs,
             hours_or_minutes(longest * (CPU_PER_SIMULATED_SECOND_AT_REST - CPU_PER_SIMULATED_SECOND) * per_step),
         )
@@ -749,6 +775,33 @@ mod tests {
         let says_fine = ExpectedCost::new(Figure::Fig6a, out, &fine, 2, None).estimate(180);
         let doubled = hours_or_minutes(2.0 * points * duration_s * CPU_PER_SIMULATED_SECOND);
         assert!(says_fine.contains(&doubled), "{doubled:?} not in {says_fine:?}");
+    }
+
+    /// Once points of the sweep have finished in the directory, the announcement is their mean CPU time
+    /// times the points left, split over the jobs.
+    #[test]
+    fn a_continued_sweep_announces_the_cpu_time_of_its_finished_points() {
+        use super::{ExpectedCost, preset};
+        let text = preset(Figure::Fig6a, false).unwrap();
+        let sweep = crate::sweep::Sweep::from_toml_str(text, "fig6a", None).unwrap();
+        let out = std::env::temp_dir().join(format!("swimfsi-expected-cost-{}", std::process::id()));
+        for (p, cpu) in sweep.distinct().iter().zip([100.0, 300.0]) {
+            let dir = crate::sweep::point_dir(&out, p);
+            std::fs::create_dir_all(&dir).unwrap();
+            let summary = serde_json::json!({ "cpu_time_s": cpu, "mean_velocity": 0.1 });
+            std::fs::write(dir.join("summary.json"), summary.to_string()).unwrap();
+        }
+        let says = ExpectedCost::new(Figure::Fig6a, &out, &sweep, 2, None).estimate(178);
+        std::fs::remove_dir_all(&out).unwrap();
+        let (cpu, wall) = (178.0 * 200.0, 178.0 * 200.0 / 2.0);
+        for expected in [
+            format!("about {} of CPU", hours_or_minutes(cpu)),
+            format!("{} of wall time 2 at a time", hours_or_minutes(wall)),
+            "of the 2 points finished".to_string(),
+            "200 s a point".to_string(),
+        ] {
+            assert!(says.contains(&expected), "{expected:?} not in {says:?}");
+        }
     }
 
     #[test]
