@@ -196,12 +196,7 @@ fn marker_shape(labels: &RunLabels) -> MarkerShape {
     }
 }
 
-/// Draws `curves` of the sweep in `out` into `stem.{png,svg}` with a marker per labelled point: its shape
-/// the mode ([`marker_shape`]), its colour its curve's, filled when the window is quasi-steady.
-///
-/// `gait_only`: the y value belongs to a swimming gait (the period of Fig. 7), so it is drawn for the points
-/// that swim only, as curves broken where a point does not; those are crosses on the x axis (the dominant
-/// frequency of a body that does not swim can be that of its drift, T/T1 = 44 at one Fig. 6a point).
+/// Draws `curves` of the sweep in `out` into `stem.{png,svg}` ([`labelled_chart`]).
 pub fn plot_labelled(
     out: &Path,
     stem: &Path,
@@ -210,28 +205,50 @@ pub fn plot_labelled(
     points: &[LabelledPoint],
     gait_only: bool,
 ) -> anyhow::Result<Vec<PathBuf>> {
+    labelled_chart(out, title, curves, points, gait_only)?.write_png_and_svg(stem)?;
+    Ok(vec![stem.with_extension("png"), stem.with_extension("svg")])
+}
+
+/// The height of a row of crosses below the zero line, as a fraction of the chart's top (its y above zero).
+const CROSS_ROW: f64 = 0.03;
+
+/// The chart of `curves` of the sweep in `out` with a marker per labelled point: its shape the mode
+/// ([`marker_shape`]), its colour its curve's, filled when the window is quasi-steady.
+///
+/// `gait_only`: the y value belongs to a swimming gait (the period of Fig. 7), so it is drawn for the points
+/// that swim only, as curves broken where a point does not; those are crosses below the x axis, a row per
+/// curve (the first curve's nearest), so that one curve's crosses do not hide another's (the dominant
+/// frequency of a body that does not swim can be that of its drift, T/T1 = 44 at one Fig. 6a point).
+fn labelled_chart(
+    out: &Path,
+    title: &str,
+    curves: &SweepCurves,
+    points: &[LabelledPoint],
+    gait_only: bool,
+) -> anyhow::Result<crate::plot::LineChart> {
     let (mut chart, groups) = sweep_curves_chart(out, title, curves)?;
     if gait_only {
         swimmers_only(&mut chart, &groups, curves, points);
     }
     // Room above the data for the legend (six rows in the upper right), which would otherwise hide a peak.
     chart.y_range.1 += 0.4 * (chart.y_range.1 - chart.y_range.0);
+    let row = CROSS_ROW * chart.y_range.1;
+    if gait_only {
+        chart.y_range.0 = chart.y_range.0.min(-(groups.len() as f64 + 0.5) * row);
+    }
     for p in points {
         let swims = p.labels.swims;
+        let group = p.values.get(1).copied().unwrap_or(0.0);
+        let k = groups.iter().position(|(g, _)| g.to_bits() == group.to_bits());
         let y = match p.summary[curves.y_column].as_f64() {
-            Some(_) if gait_only && !swims => 0.0,
+            Some(_) if gait_only && !swims => -(k.unwrap_or(0) as f64 + 1.0) * row,
             Some(y) => y,
             None => f64::NAN,
         };
-        let group = p.values.get(1).copied().unwrap_or(0.0);
-        let color = groups
-            .iter()
-            .find(|(g, _)| g.to_bits() == group.to_bits())
-            .map_or((0, 0, 0), |(_, c)| *c);
         chart.markers.push(Marker {
             at: (p.values[0] * curves.x_scale, y),
             shape: marker_shape(&p.labels),
-            color,
+            color: k.map_or((0, 0, 0), |k| groups[k].1),
             filled: p.summary["quasi_steady"].as_bool() == Some(true),
             size: 5,
         });
@@ -251,8 +268,7 @@ pub fn plot_labelled(
         size: 18,
         color: (90, 90, 90),
     });
-    chart.write_png_and_svg(stem)?;
-    Ok(vec![stem.with_extension("png"), stem.with_extension("svg")])
+    Ok(chart)
 }
 
 #[cfg(test)]
@@ -377,5 +393,51 @@ mod tests {
         assert_eq!((last.label.as_str(), last.points.len()), ("no point", 0));
         assert!(chart.y_range.1 < 2.0, "{:?}", chart.y_range);
         std::fs::remove_dir_all(&out).unwrap();
+    }
+    /// In a chart of a gait's period, the points that do not swim are crosses in a row per curve below the
+    /// zero line, inside the y range: the first curve's at one row, the second's at two.
+    #[test]
+    fn the_crosses_of_each_curve_have_their_own_row() {
+        let out = std::env::temp_dir().join(format!("swimfsi-swept-rows-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&out);
+        let text = "[sweep]\n[[sweep.parameter]]\nkey = \"actuation.feedback.delay_over_t1\"\n\
+                    values = [0.5, 1.0]\n[[sweep.parameter]]\nkey = \"structure.damping\"\n\
+                    values = [0.005, 0.01]\n[case]\nactuation.kind = \"feedback\"\n";
+        let sweep = Sweep::from_toml_str(text, "test sweep", None).unwrap();
+        let f1 = fluid_loaded_frequencies(&sweep.points[0].case).unwrap()[0];
+        // (delay index, damping index): (0, 0) and (1, 1) swim, (1, 0) and (0, 1) do not.
+        let mut results =
+            String::from("index,id,actuation.feedback.delay_over_t1,structure.damping,status,period_over_t1\n");
+        for (i, p) in sweep.points.iter().enumerate() {
+            let v_bar = if i == 0 || i == 3 { 0.3 } else { 0.001 };
+            write_point(&out.join("points").join(&p.id), f1, f1, f64::INFINITY, v_bar, true);
+            writeln!(results, "{i},{},{},{},finished,1.0", p.id, p.values[0], p.values[1]).unwrap();
+        }
+        std::fs::write(out.join("results.csv"), results).unwrap();
+        let points = label_points(&sweep, &out).unwrap();
+        let period = SweepCurves {
+            y_column: "period_over_t1",
+            y_label: "T / T1",
+            x_label: None,
+            x_scale: 1.0,
+        };
+        let chart = labelled_chart(&out, "t", &period, &points, true).unwrap();
+        std::fs::remove_dir_all(&out).unwrap();
+        let row = CROSS_ROW * chart.y_range.1;
+        let crosses: Vec<&Marker> = chart.markers.iter().filter(|m| m.shape == MarkerShape::Cross).collect();
+        assert_eq!(crosses.len(), 2);
+        // The cross at each delay is the one damping's that does not swim there.
+        let y_of = |damping: f64| {
+            let p = points
+                .iter()
+                .find(|p| p.values[1] == damping && !p.labels.swims)
+                .unwrap();
+            let m = crosses.iter().find(|m| m.at.0 == p.values[0] * period.x_scale).unwrap();
+            m.at.1
+        };
+        let (first, second) = (y_of(0.005), y_of(0.01));
+        assert!((first + row).abs() < 1e-12 * row, "{first} {row}");
+        assert!((second + 2.0 * row).abs() < 1e-12 * row, "{second} {row}");
+        assert!(chart.y_range.0 < second, "{:?}", chart.y_range);
     }
 }
