@@ -394,6 +394,7 @@ mod tests {
         assert!(chart.y_range.1 < 2.0, "{:?}", chart.y_range);
         std::fs::remove_dir_all(&out).unwrap();
     }
+
     /// In a chart of a gait's period, the points that do not swim are crosses in a row per curve below the
     /// zero line, inside the y range: the first curve's at one row, the second's at two.
     #[test]

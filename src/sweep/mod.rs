@@ -218,14 +218,12 @@ impl Sweep {
             .filter(|&t| t <= MAX_POINTS)
             .ok_or_else(|| perr(format!("sweep.parameter: more than {MAX_POINTS} points in all")))?;
         for index in 0..total {
-            let mut rest = index;
             let mut table = overrides.clone();
-            let mut chosen = Vec::new();
-            for p in &parameters {
-                let v = p.values[rest % p.values.len()];
-                rest /= p.values.len();
-                chosen.push(v);
-            }
+            let chosen: Vec<f64> = parameters
+                .iter()
+                .zip(axis_indices(index, &parameters))
+                .map(|(p, i)| p.values[i])
+                .collect();
             // Snapping tau/T1 needs dt and T1 of the point itself, so plain keys go first.
             for (p, &v) in parameters.iter().zip(&chosen) {
                 if !is_pseudo_key(&p.key) {
@@ -310,15 +308,10 @@ impl Sweep {
 
     /// The level of the point at `index`: the largest of its indices' levels on the axes.
     fn level(&self, index: usize) -> u32 {
-        let mut rest = index;
         self.parameters
             .iter()
-            .map(|p| {
-                let n = p.values.len();
-                let i = rest % n;
-                rest /= n;
-                axis_level(i, n)
-            })
+            .zip(axis_indices(index, &self.parameters))
+            .map(|(p, i)| axis_level(i, p.values.len()))
             .max()
             .unwrap_or(0)
     }
@@ -441,6 +434,15 @@ fn set_key(t: &mut toml::Table, dotted: &str, value: toml::Value) {
             .expect("validated keys are tables on the way");
     }
     cur.insert(last.to_string(), value);
+}
+
+/// The index on each parameter's axis of the point at `index` of the product (the first parameter fastest).
+fn axis_indices(index: usize, parameters: &[Parameter]) -> impl Iterator<Item = usize> + '_ {
+    parameters.iter().scan(index, |rest, p| {
+        let i = *rest % p.values.len();
+        *rest /= p.values.len();
+        Some(i)
+    })
 }
 
 /// The refinement level of index `i` on an axis of `n` values: the two ends are level 0, and an inner
