@@ -273,6 +273,17 @@ fn the_fig6a_presets_first_point_id_is_the_recorded_one() {
     assert_eq!(sweep.points[0].id, "4a4283d6462c2b72");
 }
 
+/// Point 2 of the full Fig. 5 preset (1.0 Hz, eta = 0.005 s, 240 s at most), as `results/fig5` names its
+/// directory: the first long run of session 15, run from the 60 s point's case with the duration changed,
+/// is that point.
+#[test]
+fn the_fig5_presets_first_peak_point_id_is_the_recorded_one() {
+    let text = include_str!("../src/reproduce/presets/fig5.toml");
+    let sweep = swimfsi::sweep::Sweep::from_toml_str(text, "fig5", None).unwrap();
+    assert_eq!(sweep.points[2].values, [1.0, 0.005]);
+    assert_eq!(sweep.points[2].id, "c02405d7eeb1067e");
+}
+
 /// A sweep with duplicate and snapped values killed (SIGKILL) part way, twice (each time once one more
 /// point has finished, while others still run), then run to the end: results.csv has exactly one row per
 /// resolved point, each finished, and the last run reran none of the points finished before.

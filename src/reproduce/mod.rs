@@ -739,6 +739,36 @@ mod tests {
         );
     }
 
+    /// Every swept preset, full and quick, is a sweep whose cases validate, and the full ones run to the
+    /// maxima the README states: Fig. 4's 24 s, the feedback figures' 60 s and Fig. 5's 240 s (its slow
+    /// swimmers' time to settle, docs/reproduction.md, "The 60 s cap").
+    #[test]
+    fn every_swept_preset_is_a_sweep_of_valid_cases_with_its_stated_longest_run() {
+        use super::preset;
+        let full = [
+            (Figure::Fig4, 24.0),
+            (Figure::Fig5, 240.0),
+            (Figure::Fig6a, 60.0),
+            (Figure::Fig6b, 60.0),
+        ];
+        for (figure, longest) in full {
+            for quick in [false, true] {
+                let text = preset(figure, quick).unwrap();
+                let sweep = crate::sweep::Sweep::from_toml_str(text, &format!("{figure:?} preset"), None)
+                    .unwrap_or_else(|e| panic!("{figure:?} (quick: {quick}): {e}"));
+                assert!(!sweep.points.is_empty());
+                for p in &sweep.points {
+                    p.case
+                        .validate()
+                        .unwrap_or_else(|e| panic!("{figure:?} point {}: {e}", p.index));
+                    if !quick {
+                        assert_eq!(p.case.numerics.duration, longest, "{figure:?} point {}", p.index);
+                    }
+                }
+            }
+        }
+    }
+
     #[test]
     fn a_partly_finished_sweep_is_titled_as_one() {
         assert_eq!(swept_title(Figure::Fig5, 81, 81), "Fig5 (reproduced)");
