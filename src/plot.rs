@@ -341,7 +341,14 @@ impl LineChart {
             let (at, r) = (m.at, m.size as i32);
             match m.shape {
                 MarkerShape::Circle => chart.draw_series(std::iter::once(Circle::new(at, r, style))),
-                MarkerShape::Triangle => chart.draw_series(std::iter::once(TriangleMarker::new(at, r + 1, style))),
+                MarkerShape::Triangle if m.filled => {
+                    chart.draw_series(std::iter::once(TriangleMarker::new(at, r + 1, style)))
+                }
+                // plotters' TriangleMarker fills whatever its style says: the outline is its corners as a
+                // closed path.
+                MarkerShape::Triangle => chart.draw_series(std::iter::once(
+                    EmptyElement::at(at) + PathElement::new(triangle_outline(r + 1), style),
+                )),
                 MarkerShape::Square => chart.draw_series(std::iter::once(
                     EmptyElement::at(at) + Rectangle::new([(-r, -r), (r, r)], style),
                 )),
@@ -444,6 +451,19 @@ fn clip_pieces(points: &[(f64, f64)], (lo, hi): (f64, f64)) -> Vec<Vec<(f64, f64
     out
 }
 
+/// The corners of plotters' `TriangleMarker` of half-size `size` (px), as pixel offsets from its centre (at
+/// -90, -210 and 30 degrees, rounded up as it does), closed by the first again.
+fn triangle_outline(size: i32) -> Vec<(i32, i32)> {
+    let corner = |degrees: f64| {
+        let (sin, cos) = degrees.to_radians().sin_cos();
+        (
+            (cos * f64::from(size)).ceil() as i32,
+            (sin * f64::from(size)).ceil() as i32,
+        )
+    };
+    vec![corner(-90.0), corner(-210.0), corner(30.0), corner(-90.0)]
+}
+
 fn temp_path(path: &Path, ext: &str) -> PathBuf {
     let name = path
         .file_stem()
@@ -470,5 +490,41 @@ mod tests {
         assert_eq!(p[0], vec![(0.0, 0.0), (0.5, 1.0)]);
         assert_eq!(p[1], vec![(1.5, 1.0), (2.0, 0.0)]);
         assert_eq!(p[2], vec![(4.0, 0.5), (5.0, 0.5)]);
+    }
+
+    /// A hollow marker of every shape is only strokes in its colour, a filled one is filled with it: the
+    /// swept figures mark a window that is not quasi-steady with a hollow one.
+    #[test]
+    fn hollow_markers_are_outlines_and_filled_ones_are_filled() {
+        let dir = std::env::temp_dir().join(format!("swimfsi-markers-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        for shape in [MarkerShape::Circle, MarkerShape::Triangle, MarkerShape::Square] {
+            let mut c = LineChart::new("", "x", "y", (0.0, 3.0), (0.0, 1.0));
+            for (x, filled, color) in [(1.0, true, (10, 20, 30)), (2.0, false, (40, 50, 60))] {
+                c.markers.push(Marker {
+                    at: (x, 0.5),
+                    shape,
+                    color,
+                    filled,
+                    size: 5,
+                });
+            }
+            let path = dir.join("markers.svg");
+            c.write_svg(&path).unwrap();
+            let svg = std::fs::read_to_string(&path).unwrap();
+            assert!(
+                svg.contains("fill=\"#0A141E\""),
+                "{shape:?}: the filled marker is not filled"
+            );
+            assert!(
+                !svg.contains("fill=\"#28323C\""),
+                "{shape:?}: the hollow marker is filled"
+            );
+            assert!(
+                svg.contains("stroke=\"#28323C\""),
+                "{shape:?}: the hollow marker has no outline"
+            );
+        }
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }
