@@ -2,7 +2,7 @@
 //! (`wake.remove_distance` far inside the body, so every particle goes at the commit that sheds it), advanced
 //! 600 steps from its start (past the feedback delay of 471 steps), then timed one step at a time. Two
 //! benchmarks: the whole [`Simulation::step`] (actuation, coupling, commit, health checks, observation), and
-//! the coupled solve alone ([`Coupler::step`] with the beam's and the fluid's commits, the actuator's moment),
+//! the coupled solve alone (`Coupler::step` with the beam's and the fluid's commits, the actuator's moment),
 //! whose coupling and structural Newton iterations per step it prints.
 //!
 //! Times are the thread's CPU time (on a shared machine wall time also counts the other jobs' turns).
@@ -13,11 +13,11 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 use std::time::Duration;
 use swimfsi::Case;
-use swimfsi::actuation::{Actuator, CaseActuator, Shape};
-use swimfsi::beam::Beam;
-use swimfsi::coupling::{Body, CoupledStep, Coupler};
-use swimfsi::fluid::PanelMethod;
-use swimfsi::sim::{Simulation, coupling_params};
+use swimfsi::sim::Simulation;
+
+#[path = "../tests/common/hand_driven.rs"]
+mod hand_driven;
+use hand_driven::HandDriven;
 
 /// Steps taken before timing: past the feedback delay, so the moment follows the body.
 const WARM_UP_STEPS: usize = 600;
@@ -50,81 +50,10 @@ fn case_without_wake() -> Case {
     case
 }
 
-/// The coupled solve of the swimmer without the simulation's bookkeeping: actuate, couple, commit.
-struct Swimmer {
-    beam: Beam,
-    fluid: PanelMethod,
-    coupler: Coupler,
-    actuator: CaseActuator,
-    body: Body,
-    moment: Vec<f64>,
-    step: usize,
-    dt: f64,
-}
-
-impl Swimmer {
-    fn new(case: &Case) -> Swimmer {
-        let mut beam = Beam::from_case(case).unwrap();
-        let nodes = beam.nodes();
-        let mut body = Body::with_nodes(nodes);
-        body.fill_from(beam.state());
-        let mut actuator = CaseActuator::from_case(case, Shape { x: &body.x, y: &body.y });
-        let mut moment = vec![0.0; nodes];
-        actuator.active_moment(0, 0.0, Shape { x: &body.x, y: &body.y }, &mut moment);
-        let mut coupler = Coupler::new(coupling_params(case, true), nodes);
-        coupler.start(&mut beam, &body, &moment, None).unwrap();
-        body.fill_from(beam.state());
-        let mut fluid = PanelMethod::from_case(case, nodes, case.total_steps() + 1);
-        fluid.start(0.0, &body.kinematics()).unwrap();
-        Swimmer {
-            beam,
-            fluid,
-            coupler,
-            actuator,
-            body,
-            moment,
-            step: 0,
-            dt: case.numerics.dt,
-        }
-    }
-
-    fn advance(&mut self) -> CoupledStep {
-        let next = self.step + 1;
-        let t_new = next as f64 * self.dt;
-        let shape = Shape {
-            x: &self.body.x,
-            y: &self.body.y,
-        };
-        self.actuator.active_moment(next, t_new, shape, &mut self.moment);
-        let report = self
-            .coupler
-            .step(
-                &mut self.beam,
-                &mut self.fluid,
-                &mut self.body,
-                t_new,
-                self.dt,
-                &self.moment,
-                None,
-            )
-            .unwrap();
-        self.beam.commit();
-        self.fluid.commit();
-        self.step = next;
-        self.body.fill_from(self.beam.state());
-        let shape = Shape {
-            x: &self.body.x,
-            y: &self.body.y,
-        };
-        self.actuator.commit(next, shape);
-        report
-    }
-}
-
 fn bench(c: &mut Criterion) {
     let case = case_without_wake();
 
-    let mut swimmer = Swimmer::new(&case);
+    let mut swimmer = HandDriven::new(&case);
     for _ in 0..WARM_UP_STEPS {
         swimmer.advance();
     }

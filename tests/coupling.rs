@@ -4,82 +4,15 @@
 //! accelerated iterations need fewer fluid solves; and a tolerance below what the structure resolves is met at
 //! its noise floor, while iterations cut short still fail.
 
+mod common;
+
+use common::hand_driven::HandDriven;
 use swimfsi::Case;
-use swimfsi::actuation::{Actuator, CaseActuator, Shape};
 use swimfsi::beam::Beam;
-use swimfsi::coupling::{Body, CoupledStep, Coupler, CouplerState, InterfaceAcceleration};
-use swimfsi::fluid::PanelMethod;
+use swimfsi::coupling::{CoupledStep, Coupler, CouplerState, InterfaceAcceleration};
 use swimfsi::sim::coupling_params;
 
-/// The default swimmer driven by hand (actuate, couple, commit), so that one step can be solved from the
-/// same committed state by several couplers.
-struct Swimmer {
-    case: Case,
-    beam: Beam,
-    fluid: PanelMethod,
-    coupler: Coupler,
-    actuator: CaseActuator,
-    body: Body,
-    moment: Vec<f64>,
-    step: usize,
-}
-
-impl Swimmer {
-    fn new(case: &Case) -> Swimmer {
-        let mut beam = Beam::from_case(case).unwrap();
-        let nodes = beam.nodes();
-        let mut body = Body::with_nodes(nodes);
-        body.fill_from(beam.state());
-        let mut actuator = CaseActuator::from_case(case, Shape { x: &body.x, y: &body.y });
-        let mut moment = vec![0.0; nodes];
-        actuator.active_moment(0, 0.0, Shape { x: &body.x, y: &body.y }, &mut moment);
-        let mut coupler = Coupler::new(coupling_params(case, true), nodes);
-        coupler.start(&mut beam, &body, &moment, None).unwrap();
-        body.fill_from(beam.state());
-        let mut fluid = PanelMethod::from_case(case, nodes, case.total_steps() + 1);
-        fluid.start(0.0, &body.kinematics()).unwrap();
-        Swimmer {
-            case: case.clone(),
-            beam,
-            fluid,
-            coupler,
-            actuator,
-            body,
-            moment,
-            step: 0,
-        }
-    }
-
-    /// The time after the next step (s), with the active moment of that step in `self.moment`.
-    fn actuate(&mut self) -> f64 {
-        let t_new = (self.step + 1) as f64 * self.case.numerics.dt;
-        let shape = Shape {
-            x: &self.body.x,
-            y: &self.body.y,
-        };
-        self.actuator
-            .active_moment(self.step + 1, t_new, shape, &mut self.moment);
-        t_new
-    }
-
-    fn advance(&mut self) {
-        let t_new = self.actuate();
-        let dt = self.case.numerics.dt;
-        let (beam, fluid, body) = (&mut self.beam, &mut self.fluid, &mut self.body);
-        self.coupler
-            .step(beam, fluid, body, t_new, dt, &self.moment, None)
-            .unwrap();
-        self.beam.commit();
-        self.fluid.commit();
-        self.step += 1;
-        self.body.fill_from(self.beam.state());
-        let shape = Shape {
-            x: &self.body.x,
-            y: &self.body.y,
-        };
-        self.actuator.commit(self.step, shape);
-    }
-
+impl HandDriven {
     /// The next step solved by `coupler` from the committed state (nothing committed): the translational
     /// accelerations it converged to (m/s^2) and its report.
     fn solve_next_with(&mut self, coupler: &mut Coupler, carried: &CouplerState) -> (Vec<f64>, CoupledStep) {
@@ -127,7 +60,7 @@ fn accelerated_coupling_converges_to_the_plain_loops_solution_in_fewer_iteration
     let mut plain = Coupler::with_acceleration(params, nodes, InterfaceAcceleration::None);
     let mut accelerated = Coupler::with_acceleration(params, nodes, InterfaceAcceleration::QuasiNewton);
 
-    let mut swimmer = Swimmer::new(&case);
+    let mut swimmer = HandDriven::new(&case);
     // Coupling iterations over the three steps: (plain, quasi-Newton).
     let mut totals = (0, 0);
     for stop in [200, 400, 600] {
@@ -191,7 +124,7 @@ fn a_tolerance_below_the_structures_resolution_is_met_at_its_noise_floor() {
         max_iterations: 20,
         ..params
     };
-    let mut swimmer = Swimmer::new(&case);
+    let mut swimmer = HandDriven::new(&case);
     while swimmer.step < 200 {
         swimmer.advance();
     }
@@ -223,7 +156,7 @@ fn a_step_cut_short_still_fails() {
         max_iterations: 2,
         ..coupling_params(&case, true)
     };
-    let mut swimmer = Swimmer::new(&case);
+    let mut swimmer = HandDriven::new(&case);
     while swimmer.step < 200 {
         swimmer.advance();
     }
