@@ -11,6 +11,10 @@
 //!   which the dominant frequency of the tail's lateral motion is above the midpoint between F_(k-1) and F_k
 //!   ([`SampledRun::mode_takeover_time`], windows of [`TAKEOVER_WINDOW_S`] every [`TAKEOVER_STEP_S`]). A run
 //!   that starts in its final mode, or whose final mode is 1, has none.
+//! - The **rise in the window** is how much V-bar changed across the window: the mean of V_par over its second
+//!   half less that over its first, over V-bar ([`window_rise`]). The quasi-steady flag compares the same two
+//!   halves with the RMS of V_par, which a slow swimmer's oscillation makes large beside its mean, so a slow
+//!   body still speeding up can pass it; the rise says how far it still was from settled.
 
 use super::compare::SampledRun;
 
@@ -85,6 +89,15 @@ pub fn label_run(mean_velocity: f64, frequency_hz: f64, series: &SampledRun, nat
     }
 }
 
+/// The rise of V-bar across a window (dimensionless): `(halves[1] - halves[0]) / mean_velocity`, the means of
+/// V_par over the window's second and first halves (m/s) against its whole mean (m/s); `None` when the mean
+/// is zero or any of the three is not finite. 0.1 is a body whose speed rose by a tenth of V-bar within
+/// the window; a negative rise is a body slowing down.
+pub fn window_rise(halves: [f64; 2], mean_velocity: f64) -> Option<f64> {
+    let rise = (halves[1] - halves[0]) / mean_velocity;
+    (rise.is_finite() && halves.iter().all(|h| h.is_finite())).then_some(rise)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -154,6 +167,22 @@ mod tests {
         let run = SampledRun::from_columns(&t, &v, &steady).unwrap();
         let l = label_run(0.005, f1, &run, &NATURAL);
         assert_eq!((l.mode, l.swims, l.takeover_s), (Some(1), false, None));
+    }
+
+    /// A body accelerating uniformly from 0.1 to 0.3 m/s over a window: halves at 0.15 and 0.25, mean 0.2, so a
+    /// rise of a half; a constant speed has none, and a body at rest none defined.
+    #[test]
+    fn the_rise_is_the_change_between_the_halves_over_the_mean() {
+        let n = 1000;
+        let v: Vec<f64> = (0..n).map(|i| 0.1 + 0.2 * (i as f64 + 0.5) / n as f64).collect();
+        let mean = |s: &[f64]| s.iter().sum::<f64>() / s.len() as f64;
+        let halves = [mean(&v[..n / 2]), mean(&v[n / 2..])];
+        let rise = window_rise(halves, mean(&v)).unwrap();
+        assert!((rise - 0.5).abs() < 1e-12, "{rise}");
+        assert_eq!(window_rise([0.2, 0.2], 0.2), Some(0.0));
+        assert!(window_rise([0.1, 0.05], 0.075).unwrap() < 0.0);
+        assert_eq!(window_rise([0.0, 0.0], 0.0), None);
+        assert_eq!(window_rise([f64::NAN, 0.1], 0.1), None);
     }
 
     /// A run in mode 2 from its start has no takeover.

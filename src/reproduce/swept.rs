@@ -3,7 +3,7 @@
 //! `labels.csv`, and the figure drawn with the mode of each point as its marker.
 
 use crate::Case;
-use crate::analysis::labels::{RunLabels, SWIMMING_SPEED, label_run};
+use crate::analysis::labels::{RunLabels, SWIMMING_SPEED, label_run, window_rise};
 use crate::coupling::fluid_loaded_frequencies;
 use crate::plot::{Marker, MarkerShape};
 use crate::sweep::Sweep;
@@ -26,7 +26,7 @@ pub struct LabelledPoint {
 }
 
 /// The header of `labels.csv` after the swept keys.
-const LABEL_COLUMNS: [&str; 12] = [
+const LABEL_COLUMNS: [&str; 13] = [
     "mean_velocity",
     "frequency_hz",
     "frequency_over_f1",
@@ -34,6 +34,7 @@ const LABEL_COLUMNS: [&str; 12] = [
     "mode",
     "swims",
     "quasi_steady",
+    "window_rise",
     "takeover_s",
     "stop_reason",
     "stopped_at_s",
@@ -118,6 +119,11 @@ pub fn label_points(sweep: &Sweep, out: &Path) -> anyhow::Result<Vec<LabelledPoi
             v => v.to_string(),
         };
         let optional = |v: Option<String>| v.unwrap_or_default();
+        let rise = |s: &serde_json::Value| {
+            let number = |v: &serde_json::Value| v.as_f64().unwrap_or(f64::NAN);
+            let halves = &s["mean_velocity_halves"];
+            window_rise([number(&halves[0]), number(&halves[1])], number(&s["mean_velocity"]))
+        };
         let l = &p.labels;
         let row = [
             field("mean_velocity"),
@@ -127,6 +133,7 @@ pub fn label_points(sweep: &Sweep, out: &Path) -> anyhow::Result<Vec<LabelledPoi
             optional(l.mode.map(|m| m.to_string())),
             l.swims.to_string(),
             field("quasi_steady"),
+            optional(rise(&p.summary).map(|r| r.to_string())),
             optional(l.takeover_s.map(|t| t.to_string())),
             field("stop_reason"),
             field("stopped_at_s"),
@@ -288,7 +295,8 @@ mod tests {
         }
         std::fs::write(dir.join("timeseries.csv"), csv).unwrap();
         let summary = serde_json::json!({
-            "mean_velocity": v_bar, "frequency_hz": f_late_hz, "period_over_t1": 1.0,
+            "mean_velocity": v_bar, "mean_velocity_halves": [0.9 * v_bar, 1.1 * v_bar],
+            "frequency_hz": f_late_hz, "period_over_t1": 1.0,
             "quasi_steady": quasi_steady, "stop_reason": "duration", "stopped_at_s": 30.0,
             "wake_particles": 1000, "cpu_time_s": 1.5,
         });
@@ -333,6 +341,10 @@ mod tests {
         assert!(rows[1][takeover].is_empty() && rows[3][takeover].is_empty());
         let ratio: f64 = rows[2][col("frequency_over_f1")].parse().unwrap();
         assert!((ratio - f2 / f1).abs() < 1e-12);
+        for row in &rows[1..] {
+            let rise: f64 = row[col("window_rise")].parse().unwrap();
+            assert!((rise - 0.2).abs() < 1e-12, "{rise}");
+        }
 
         // A point kept without its time series, as a committed result is, keeps its labels from labels.json.
         let csv = std::fs::read(out.join("labels.csv")).unwrap();
