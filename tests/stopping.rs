@@ -19,41 +19,20 @@ use swimfsi::run::{
 };
 use swimfsi::sim::{Observation, Simulation};
 
-/// The heave rig of tests/rig.rs (a 1 m plate of 10 elements in a 0.3 m/s stream, wake-damped) heaved at
+/// The heave rig ([`common::rig::RIG`]: a 1 m plate of 10 elements in a 0.3 m/s stream, wake-damped) heaved at
 /// 1.5 Hz, about 1.4 F1: settles within about 11 s. 4 s windows (160 steps, 6 beats), a check every 20 steps,
-/// 30 s at the most.
-const RIG: &str = r#"
-[structure]
-length = 1.0
-mass_per_length = 10.0
-bending_stiffness = 2100.0
-elements = 10
-damping = 0.0
-axial_stiffness = 1.0e7
-[fluid]
-stream_velocity = [0.3, 0.0]
-friction_drag = false
-[wake]
-core_radius = 0.05
-[actuation]
-kind = "heave"
-[actuation.heave]
-amplitude = 0.01
-frequency = 1.5
-[initial]
-curvature = 0.0
-velocity = 0.0
-[numerics]
-dt = 0.025
-duration = 30.0
-stop = "quasi-steady"
-[analysis]
-window_steps = 160
-[output]
-timeseries_every = 1
-checkpoint_every = 5
-checkpoint_interval = 0.0
-"#;
+/// 30 s at the most, stopped when quasi-steady; a row of the time series and a checkpoint every few steps.
+fn rig() -> Case {
+    let mut rig = case(common::rig::RIG);
+    rig.actuation.heave.frequency = 1.5;
+    rig.numerics.stop = StopRule::QuasiSteady;
+    rig.analysis.window_steps = 160;
+    rig.output.timeseries_every = 1;
+    rig.output.checkpoint_every = 5;
+    rig.output.checkpoint_interval = 0.0;
+    rig.validate().unwrap();
+    rig
+}
 
 /// A small feedback swimmer (8 elements) whose 64-step window holds a fraction of a beat: never judged
 /// quasi-steady, never at rest.
@@ -107,14 +86,14 @@ fn settled_rig() -> &'static (PathBuf, RunSummary) {
     static RUN: OnceLock<(PathBuf, RunSummary)> = OnceLock::new();
     RUN.get_or_init(|| {
         let dir = scratch("rig-whole");
-        let summary = run_case(&case(RIG), &run_options(&dir)).unwrap();
+        let summary = run_case(&rig(), &run_options(&dir)).unwrap();
         (dir, summary)
     })
 }
 
 #[test]
 fn a_settling_rig_stops_as_quasi_steady_with_the_answer_of_the_whole_duration() {
-    let rig = case(RIG);
+    let rig = rig();
     let (dir, s) = settled_rig();
     let window = rig.analysis.window_steps;
     assert_eq!(s.stop_reason, StopReason::QuasiSteady, "{s:?}");
@@ -202,7 +181,7 @@ impl RunProgress for StopAt {
 
 #[test]
 fn a_resumed_run_takes_the_uninterrupted_run_s_stopping_decision_and_adds_up_its_cpu_time() {
-    let rig = case(RIG);
+    let rig = rig();
     let (whole, reference) = settled_rig();
     // Between the last two checks of the uninterrupted run: the windows agreed at the first, so the
     // resumed run stops at the second only if the checkpoint kept that; the history's ring has wrapped.
