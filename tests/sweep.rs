@@ -1,5 +1,6 @@
 //! Sweeps: parallel results equal serial ones, an interrupted sweep resumes without rerunning finished
-//! points, and shards are disjoint, cover the sweep and collect into the unsharded results.
+//! points, shards are disjoint, cover the sweep and collect into the unsharded results, and a sweep kept
+//! without its time series continues in the copy.
 
 mod common;
 
@@ -270,5 +271,41 @@ output.timeseries_every = 4
     // The reused point's results are the first sweep's, column for column after the swept keys.
     assert_eq!(kept[4..], reused[5..]);
     assert_eq!(row(&out, 2)[3], "finished");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A sweep kept by `swimfsi keep` (no time series, no checkpoints) continues in the copy: with one point
+/// taken out, a sweep there runs that point only, leaves the kept ones as they are, and ends with the
+/// original's results.
+#[test]
+fn a_kept_sweep_continues_in_its_copy_running_only_its_missing_points() {
+    let dir = scratch("keep");
+    let file = sweep_file(&dir, 1.0);
+    let (out, kept) = (dir.join("run"), dir.join("kept"));
+    sweep(&file, &out, &[]);
+    let status = Command::new(EXE).arg("keep").arg(&out).arg(&kept).status().unwrap();
+    assert!(status.success());
+    let points: Vec<PathBuf> = std::fs::read_dir(kept.join("points"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    assert_eq!(points.len(), 6);
+    assert!(
+        points
+            .iter()
+            .all(|p| p.join("summary.json").exists() && !p.join("timeseries.csv").exists())
+    );
+    std::fs::remove_dir_all(&points[0]).unwrap();
+    let stamp = |p: &Path| std::fs::metadata(p.join("summary.json")).unwrap().modified().unwrap();
+    let before: Vec<_> = points[1..].iter().map(|p| stamp(p)).collect();
+
+    sweep(&file, &kept, &[]);
+    let after: Vec<_> = points[1..].iter().map(|p| stamp(p)).collect();
+    assert_eq!(after, before, "a kept point was run again");
+    assert!(
+        points[0].join("timeseries.csv").exists(),
+        "the missing point did not run"
+    );
+    assert_eq!(results(&kept), results(&out));
     std::fs::remove_dir_all(&dir).unwrap();
 }

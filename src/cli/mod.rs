@@ -136,6 +136,15 @@ enum Command {
     },
     /// Animated GIF of the swimmer and its wake from a run's snapshots.
     Animate(animate::Args),
+    /// Copy a result directory (a run's, a sweep's, a swept figure's) without its time series, checkpoints
+    /// and snapshots: what a sweep needs to be drawn again and continued elsewhere (the way `results/` keeps
+    /// the paper's sweeps). DEST must be new, empty, or an earlier copy of the same result.
+    Keep {
+        /// The result directory (the --out of the command that wrote it).
+        dir: PathBuf,
+        /// Where the copy goes.
+        dest: PathBuf,
+    },
     /// Run the panel method on a rigid flat plate with the prescribed motion of the case's [plate] section.
     Fluid {
         /// Case file (TOML), with fluid.stream_velocity non-zero.
@@ -228,6 +237,18 @@ pub fn main() -> ExitCode {
         Command::Fluid { case, out, force } => fluid::run(&case, &out, force),
         Command::Plot { dir, out } => plot::run(&dir, out),
         Command::Animate(a) => animate::run(&a),
+        Command::Keep { dir, dest } => crate::io::keep::keep(&dir, &dest)
+            .map(|k| {
+                println!(
+                    "kept {} files ({:.1} MB) of {} in {}; left out {} time series, checkpoint and snapshot entries",
+                    k.files,
+                    k.bytes as f64 / 1e6,
+                    dir.display(),
+                    dest.display(),
+                    k.left_out
+                )
+            })
+            .map_err(anyhow::Error::from),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

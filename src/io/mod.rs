@@ -1,5 +1,6 @@
 //! Files a run writes: atomic writes, output directories, CSV time series.
 
+pub mod keep;
 pub mod npy;
 pub mod snapshot;
 pub mod vtk;
@@ -49,6 +50,14 @@ pub enum OutputError {
         path: PathBuf,
         what: String,
         command: &'static str,
+        /// What to do instead.
+        advice: &'static str,
+    },
+    /// `swimfsi keep` refused its source or its destination ([`keep::keep`]).
+    #[error("{}: {what}; {advice} (`swimfsi keep` never writes over or among files it did not write)", path.display())]
+    KeepRefused {
+        path: PathBuf,
+        what: String,
         /// What to do instead.
         advice: &'static str,
     },

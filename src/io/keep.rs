@@ -1,0 +1,235 @@
+//! `swimfsi keep DIR DEST`: a result directory copied without its large outputs (time series, checkpoints,
+//! snapshots), the part worth keeping of a sweep. What is kept is what a sweep needs to be drawn again and
+//! continued: each point's case, summary and labels ([`crate::reproduce`] reads the labels back where the
+//! time series is gone), the sweep's list of points, its tables and its pictures. A kept sweep copied into a
+//! new directory continues there: its finished points are not run again.
+//!
+//! The copy keeps the source's marker ([`super::MARKER`]), so it is the same sweep (or run) to every
+//! command. It writes into a directory that is new, empty, or an earlier copy of the same result (its
+//! marker names the same command and case), and there overwrites only the files the source has: a file
+//! of the destination that the source lacks (a README beside the results, say) stays.
+
+use super::{MARKER, OutputError, io_err, read_marker, write_atomic};
+use std::fs;
+use std::path::{Path, PathBuf};
+
+/// The names left out of a kept copy, at every depth: the time series (its finished and its partial file),
+/// the checkpoints and the snapshots. They are the large outputs, and each can be computed again from the
+/// case kept beside it.
+pub const LEFT_OUT: [&str; 5] = [
+    "timeseries.csv",
+    "timeseries.csv.partial",
+    "checkpoints",
+    "snapshots",
+    "snapshots.pvd",
+];
+
+/// What [`keep`] copied.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Kept {
+    /// Files copied.
+    pub files: usize,
+    /// Their size (bytes).
+    pub bytes: u64,
+    /// Entries left out ([`LEFT_OUT`]), each counted once (a folder as one).
+    pub left_out: usize,
+}
+
+/// Copies the result directory `src` (one that a swimfsi command wrote: it has the marker) into `dest`,
+/// leaving out the [`LEFT_OUT`] entries and the temporary files of writes in progress, so that a sweep still
+/// running in `src` is copied as far as it has finished. Refuses, before writing anything, a `src` without
+/// the marker, a `dest` inside `src` (or `src` itself), and a `dest` that holds files but is not an earlier
+/// copy of the same result (module docs).
+pub fn keep(src: &Path, dest: &Path) -> Result<Kept, OutputError> {
+    let refuse = |path: &Path, what: String, advice: &'static str| OutputError::KeepRefused {
+        path: path.to_path_buf(),
+        what,
+        advice,
+    };
+    let Some(marker) = read_marker(src) else {
+        return Err(refuse(
+            src,
+            format!("has no {MARKER} marker, so it is not a directory a swimfsi command wrote"),
+            "give the --out directory of a run, a sweep or a swept figure",
+        ));
+    };
+    let src_real = fs::canonicalize(src).map_err(io_err(src))?;
+    if let Some(dest_real) = nearest_existing(dest).and_then(|p| fs::canonicalize(p).ok())
+        && dest_real.starts_with(&src_real)
+    {
+        return Err(refuse(
+            dest,
+            format!("is {} itself or inside it", src.display()),
+            "keep into a directory outside the result",
+        ));
+    }
+    if dest.exists() {
+        if !dest.is_dir() {
+            return Err(refuse(
+                dest,
+                "is a file".into(),
+                "give a directory (it is created if missing)",
+            ));
+        }
+        let empty = fs::read_dir(dest).map_err(io_err(dest))?.next().is_none();
+        if !empty && read_marker(dest).as_ref() != Some(&marker) {
+            let what = match read_marker(dest) {
+                Some(m) => format!(
+                    "holds the output of `swimfsi {}`{}, not a copy of {}",
+                    m.command,
+                    m.case.map(|c| format!(" (case {c})")).unwrap_or_default(),
+                    src.display()
+                ),
+                None => format!(
+                    "holds files and no {MARKER} marker, so it is not a copy of {}",
+                    src.display()
+                ),
+            };
+            return Err(refuse(dest, what, "keep into a new or empty directory"));
+        }
+    }
+    let mut kept = Kept::default();
+    copy_dir(src, dest, &mut kept)?;
+    Ok(kept)
+}
+
+/// `path` or its nearest ancestor that exists.
+fn nearest_existing(path: &Path) -> Option<PathBuf> {
+    let absolute = std::path::absolute(path).ok()?;
+    absolute.ancestors().find(|p| p.exists()).map(Path::to_path_buf)
+}
+
+/// Copies the entries of `src` into `dest` (created), recursively, but the left-out ones.
+fn copy_dir(src: &Path, dest: &Path, kept: &mut Kept) -> Result<(), OutputError> {
+    fs::create_dir_all(dest).map_err(io_err(dest))?;
+    let mut entries: Vec<fs::DirEntry> = fs::read_dir(src)
+        .map_err(io_err(src))?
+        .collect::<Result<_, _>>()
+        .map_err(io_err(src))?;
+    entries.sort_by_key(|e| e.file_name());
+    for entry in entries {
+        let name = entry.file_name().to_string_lossy().into_owned();
+        let from = entry.path();
+        if LEFT_OUT.contains(&name.as_str()) {
+            kept.left_out += 1;
+            continue;
+        }
+        // A write in progress ([`write_atomic`]'s temporary file).
+        if name.starts_with('.') && name.ends_with(".tmp") {
+            continue;
+        }
+        let kind = entry.file_type().map_err(io_err(&from))?;
+        let to = dest.join(&name);
+        if kind.is_dir() {
+            copy_dir(&from, &to, kept)?;
+        } else if kind.is_file() {
+            let bytes = fs::read(&from).map_err(io_err(&from))?;
+            write_atomic(&to, &bytes)?;
+            kept.files += 1;
+            kept.bytes += bytes.len() as u64;
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scratch(name: &str) -> PathBuf {
+        let d = std::env::temp_dir().join(format!("swimfsi-keep-{}-{name}", std::process::id()));
+        let _ = fs::remove_dir_all(&d);
+        d
+    }
+
+    /// A sweep directory as a run leaves it: the marker, the sweep's tables, a finished point with its time
+    /// series and checkpoints, a point still running (partial series, a write in progress).
+    fn sweep_dir(at: &Path) {
+        let point = at.join("points/aaaa");
+        fs::create_dir_all(point.join("checkpoints")).unwrap();
+        fs::write(at.join(MARKER), r#"{"command":"sweep","case":"0123456789abcdef"}"#).unwrap();
+        for f in ["results.csv", "labels.csv", "sweep.json", "fig.png"] {
+            fs::write(at.join(f), f).unwrap();
+        }
+        for f in [
+            "case.toml",
+            "point.json",
+            "summary.json",
+            "labels.json",
+            "timeseries.csv",
+        ] {
+            fs::write(point.join(f), f).unwrap();
+        }
+        fs::write(point.join("checkpoints/step-1.ckpt"), "state").unwrap();
+        let running = at.join("points/bbbb");
+        fs::create_dir_all(&running).unwrap();
+        fs::write(running.join("case.toml"), "case").unwrap();
+        fs::write(running.join("timeseries.csv.partial"), "t").unwrap();
+        fs::write(running.join(".summary.json.1-0.tmp"), "half").unwrap();
+    }
+
+    /// The copy holds the small files, the marker among them, and none of the large ones; a second copy
+    /// over the first overwrites what the source has and keeps what only the copy has.
+    #[test]
+    fn a_kept_sweep_has_its_small_files_and_no_time_series() {
+        let (src, dest) = (scratch("src"), scratch("dest"));
+        sweep_dir(&src);
+        let kept = keep(&src, &dest).unwrap();
+        assert_eq!(kept.files, 10);
+        assert_eq!(kept.left_out, 3);
+        assert_eq!(read_marker(&dest), read_marker(&src));
+        for f in [
+            "results.csv",
+            "labels.csv",
+            "sweep.json",
+            "fig.png",
+            "points/aaaa/summary.json",
+            "points/bbbb/case.toml",
+        ] {
+            assert_eq!(fs::read(dest.join(f)).unwrap(), fs::read(src.join(f)).unwrap(), "{f}");
+        }
+        for f in [
+            "points/aaaa/timeseries.csv",
+            "points/aaaa/checkpoints",
+            "points/bbbb/timeseries.csv.partial",
+            "points/bbbb/.summary.json.1-0.tmp",
+        ] {
+            assert!(!dest.join(f).exists(), "{f}");
+        }
+
+        fs::write(src.join("results.csv"), "newer").unwrap();
+        fs::write(dest.join("README.md"), "notes").unwrap();
+        keep(&src, &dest).unwrap();
+        assert_eq!(fs::read_to_string(dest.join("results.csv")).unwrap(), "newer");
+        assert_eq!(fs::read_to_string(dest.join("README.md")).unwrap(), "notes");
+        let _ = fs::remove_dir_all(&src);
+        let _ = fs::remove_dir_all(&dest);
+    }
+
+    /// Refused before anything is written: a source no swimfsi command wrote, a destination inside the
+    /// source, one holding someone's files, one holding another result.
+    #[test]
+    fn keep_refuses_what_it_must_not_write_over() {
+        let (src, other) = (scratch("refuse-src"), scratch("refuse-other"));
+        sweep_dir(&src);
+        fs::create_dir_all(&other).unwrap();
+        fs::write(other.join("mine.txt"), "a user's file").unwrap();
+        let message = |r: Result<Kept, OutputError>| r.unwrap_err().to_string();
+
+        let m = message(keep(&other, &scratch("refuse-new")));
+        assert!(m.contains("no swimfsi.json marker"), "{m}");
+        let m = message(keep(&src, &src.join("kept")));
+        assert!(m.contains("inside it"), "{m}");
+        assert!(!src.join("kept").exists());
+        let m = message(keep(&src, &other));
+        assert!(m.contains("holds files and no swimfsi.json marker"), "{m}");
+        assert_eq!(fs::read_dir(&other).unwrap().count(), 1);
+
+        fs::write(other.join(MARKER), r#"{"command":"run","case":"fedcba9876543210"}"#).unwrap();
+        let m = message(keep(&src, &other));
+        assert!(m.contains("`swimfsi run` (case fedcba9876543210)"), "{m}");
+        assert_eq!(fs::read_dir(&other).unwrap().count(), 2);
+        let _ = fs::remove_dir_all(&src);
+        let _ = fs::remove_dir_all(&other);
+    }
+}
