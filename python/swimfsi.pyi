@@ -181,3 +181,10 @@ def sweep(
     ``wall_time_s``, ``cpu_time_s``; numbers as float64 with NaN where empty.
     Ctrl-C is acted on only when the sweep returns (the library's sweep has no stop hook yet); stopping
     the process instead keeps every finished point."""
+
+def keep(dir: _Path, dest: _Path) -> dict[str, int]:
+    """Copies the result directory ``dir`` (a run's or a sweep's) into ``dest`` without its time series,
+    checkpoints and snapshots, as ``swimfsi keep DIR DEST``: the points' cases, summaries and labels, the
+    sweep's tables and pictures, and its marker, so that ``sweep(..., out=dest)`` there is the same sweep and
+    runs only the points it lacks. ``dest`` must be new, empty or an earlier copy of the same result.
+    Returns ``files`` and ``bytes`` copied and ``left_out`` (entries); raises OSError where it refuses."""

@@ -1,5 +1,6 @@
-//! `swimfsi.modes`, `swimfsi.stability` and `swimfsi.sweep`: the body's natural frequencies, the reduced
-//! model's stability chart and parameter studies, as dicts of NumPy arrays.
+//! `swimfsi.modes`, `swimfsi.stability`, `swimfsi.sweep` and `swimfsi.keep`: the body's natural
+//! frequencies, the reduced model's stability chart and parameter studies, as dicts of NumPy arrays, and a
+//! study's results kept without its time series.
 
 use crate::case::PyCase;
 use crate::run::{json_to_python, temporary_dir};
@@ -298,4 +299,21 @@ fn read_results(py: Python<'_>, path: &std::path::Path) -> PyResult<Py<PyDict>> 
         out.set_item(*name, array)?;
     }
     Ok(out.unbind())
+}
+
+/// Copies the result directory `dir` (a run's or a sweep's) into `dest` without its time series,
+/// checkpoints and snapshots, as `swimfsi keep DIR DEST` does ([`swimfsi::io::keep::keep`]): a sweep kept so
+/// is the same sweep, and `sweep(..., out=dest)` there runs only the points it lacks. Returns `files`,
+/// `bytes` (copied) and `left_out` (entries); raises OSError, naming the directory, where the command line
+/// refuses.
+#[pyfunction]
+pub fn keep(py: Python<'_>, dir: PathBuf, dest: PathBuf) -> PyResult<Py<PyDict>> {
+    let kept = py
+        .detach(|| swimfsi::io::keep::keep(&dir, &dest))
+        .map_err(|e| PyOSError::new_err(e.to_string()))?;
+    let d = PyDict::new(py);
+    d.set_item("files", kept.files)?;
+    d.set_item("bytes", kept.bytes)?;
+    d.set_item("left_out", kept.left_out)?;
+    Ok(d.unbind())
 }

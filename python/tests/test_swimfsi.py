@@ -291,3 +291,17 @@ def test_sweep_returns_the_cli_table_and_resumes(cli, tmp_path):
     assert np.array_equal(again["wall_time_s"], table["wall_time_s"])
     with pytest.raises(ValueError, match="structure.dampin"):
         swimfsi.sweep(base, {"structure.dampin": damping}, progress=False)
+
+
+def test_a_kept_sweep_has_no_time_series_and_resumes_in_its_copy(tmp_path):
+    base = swimfsi.Case({"numerics.duration": 0.1, "analysis.window_steps": 40})
+    parameters = {"structure.damping": [0.005, 0.01]}
+    table = swimfsi.sweep(base, parameters, out=tmp_path / "run", jobs=2, progress=False)
+    kept = swimfsi.keep(tmp_path / "run", tmp_path / "kept")
+    assert kept["files"] > 0 and kept["left_out"] == 2
+    assert not list((tmp_path / "kept").rglob("timeseries.csv"))
+    again = swimfsi.sweep(base, parameters, out=tmp_path / "kept", progress=False)
+    assert np.array_equal(again["wall_time_s"], table["wall_time_s"])
+    assert list(again["mean_velocity"]) == list(table["mean_velocity"])
+    with pytest.raises(OSError, match="inside it"):
+        swimfsi.keep(tmp_path / "run", tmp_path / "run" / "copy")
