@@ -19,7 +19,7 @@ fn main() -> anyhow::Result<()> {
     let (chi, tau) = (case.actuation.feedback.gain, case.actuation.feedback.delay);
     let model = LinearModel::from_case(&case, 3)?;
     let sys = model.system(eta, chi, tau);
-    println!("chi = {chi} N m/rad, EI = {ei} N m^2, eta = {eta} s, tau = {tau} s");
+    println!("chi = {chi} N m^2, EI = {ei} N m^2, eta = {eta} s, tau = {tau} s");
     for (n, root) in sys.rightmost_per_mode()?.into_iter().enumerate() {
         let fn_hz = model.frequencies_hz[n];
         let (delta, c, b) = (sys.stiffness[(n, n)], sys.damping[(n, n)], sys.feedback[(n, n)]);

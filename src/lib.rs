@@ -23,6 +23,9 @@
 //! - **Active moment**: a positive active moment M_a bends the body towards positive curvature; the internal
 //!   bending moment is EI (kappa + eta dkappa/dt) - M_a. Delayed feedback with chi > 0 and tau = 0 thus lowers
 //!   the effective stiffness to EI - chi.
+//! - **Feedback gain** chi turns a curvature (1/m) into a moment (N m per unit span, written N m), so it has the
+//!   units of EI, N m^2. The paper writes chi in N m rad^-1; its values (2.5-10 against EI = 30 N m^2) are
+//!   the same numbers in N m^2, and are taken as such.
 //! - **Time**: step k ends at t = k dt; a delay is a whole number of steps; before t = tau the feedback's
 //!   history is the initial shape.
 //! - **Swimming velocity**: V is the mean of the node velocities; V_par its component along the mean body

@@ -289,7 +289,7 @@ fn fig2_case_grows_into_a_first_mode_gait_and_swims_head_first() {
     );
 }
 
-/// chi = 2.5 N m/rad, otherwise Fig. 2: V-bar stays far below the Fig. 2 case's. The oscillation does not
+/// chi = 2.5 N m^2, otherwise Fig. 2: V-bar stays far below the Fig. 2 case's. The oscillation does not
 /// decay: at tau/T1 = 0.63 the reduced model's critical gain is b = 2.02 s^-2 (eta delta = 0.2265 s^-1), and
 /// chi = 2.5 gives b = delta chi / EI = 3.78 s^-2, so the straight body is unstable; the oscillation saturates
 /// at a few millimetres (measured: 5.2 to 6.0 mm from 2 to 20 s, V-bar 0.011 m/s).

@@ -28,7 +28,7 @@ pub struct FeedbackState {
 }
 
 impl DelayedFeedback {
-    /// Feedback with gain chi (N m/rad) and delay `delay_steps` time steps, starting from `initial`.
+    /// Feedback with gain chi (N m^2) and delay `delay_steps` time steps, starting from `initial`.
     pub fn new(gain: f64, delay_steps: usize, initial: Shape<'_>) -> Self {
         let nodes = initial.x.len();
         let mut spline = SplineCurvature::new(nodes);

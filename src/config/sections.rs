@@ -185,7 +185,7 @@ pub enum ActuationKind {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Feedback {
-    /// Gain chi (N m/rad).
+    /// Gain chi (N m^2).
     pub gain: f64,
     /// Delay tau (s); must be a whole number of time steps.
     pub delay: f64,

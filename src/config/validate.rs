@@ -73,7 +73,7 @@ impl Case {
         let a = &self.actuation;
         match a.kind {
             ActuationKind::Feedback => {
-                c.finite("actuation.feedback.gain", a.feedback.gain, "N m/rad");
+                c.finite("actuation.feedback.gain", a.feedback.gain, "N m^2");
                 c.non_negative("actuation.feedback.delay", a.feedback.delay, "s");
                 if dt > 0.0
                     && dt.is_finite()

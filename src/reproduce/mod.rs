@@ -379,7 +379,7 @@ pub fn reproduce(
     }
 }
 
-/// The `swimfsi onset` arguments of the onset item: the paper's Fig. 6 grid (gains 2.5-7.5 N m/rad, the three
+/// The `swimfsi onset` arguments of the onset item: the paper's Fig. 6 grid (gains 2.5-7.5 N m^2, the three
 /// dampings, tau/T1 every 0.01, or 0.05 `quick`), every other option the command's own default.
 fn onset_args(out: &Path, quick: bool) -> anyhow::Result<crate::cli::onset::Args> {
     let grid = if quick { "0.05:3:0.05" } else { "0.02:3:0.01" };
