@@ -617,6 +617,7 @@ pub fn sweep_curves_chart(dir: &Path, title: &str, curves: &SweepCurves) -> Resu
     let x_label = curves.x_label.map_or_else(|| axis_label(&xkey), str::to_string);
     let mut c = LineChart::new(title, x_label, curves.y_label, xr, yr);
     let mut colours = Vec::new();
+    let count = groups.len();
     for (i, (g, mut pts)) in groups.into_iter().enumerate() {
         pts.sort_by(|a, b| a.0.total_cmp(&b.0));
         let label = gkey.as_ref().map_or(String::new(), |k| {
@@ -628,12 +629,25 @@ pub fn sweep_curves_chart(dir: &Path, title: &str, curves: &SweepCurves) -> Resu
             };
             format!("{k} = {g}{u}")
         });
-        let colour = PHASE_COLOURS[(i * 3) % 8];
+        let colour = group_colour(i, count);
         colours.push((g, colour));
         c.series.push(Series::new(label, colour, pts));
     }
     c.hlines.push((0.0, GREY));
     Ok((c, colours))
+}
+
+/// The colour of line `i` of `count`: spread evenly over the viridis ramp of [`PHASE_COLOURS`] from its
+/// dark end to its yellow one, so that neighbouring values of the swept parameter get colours as far apart
+/// as their number allows (beyond eight lines the ramp repeats).
+fn group_colour(i: usize, count: usize) -> (u8, u8, u8) {
+    let last = PHASE_COLOURS.len() - 1;
+    let at = match count {
+        0 | 1 => 0,
+        n if n > PHASE_COLOURS.len() => i % PHASE_COLOURS.len(),
+        n => (i * last + (n - 1) / 2) / (n - 1),
+    };
+    PHASE_COLOURS[at.min(last)]
 }
 
 /// An axis label for a case key: the key and its unit where known.
@@ -651,7 +665,7 @@ fn unit_of(key: &str) -> &'static str {
     match key {
         crate::sweep::DELAY_OVER_T1 => "tau/T1, dimensionless",
         crate::sweep::HEAVE_FREQUENCY_OVER_F1 => "f/F1, dimensionless",
-        "actuation.feedback.gain" => "N m/rad",
+        "actuation.feedback.gain" => "N m^2",
         "actuation.feedback.delay" | "structure.damping" | "numerics.dt" => "s",
         "structure.bending_stiffness" => "N m^2",
         "structure.mass_per_length" => "kg/m",
@@ -679,5 +693,31 @@ pub fn detect(dir: &Path) -> Result<ResultKind, VizError> {
         Ok(ResultKind::Sweep)
     } else {
         Err(VizError::NotAResultDir(dir.to_path_buf()))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Up to eight lines get distinct colours, the first the ramp's dark end and the last its yellow end;
+    /// three lines take its ends and its middle.
+    #[test]
+    fn line_colours_span_the_ramp_and_differ() {
+        let last = PHASE_COLOURS.len() - 1;
+        for n in 2..=PHASE_COLOURS.len() {
+            let colours: Vec<_> = (0..n).map(|i| group_colour(i, n)).collect();
+            assert_eq!(
+                (colours[0], colours[n - 1]),
+                (PHASE_COLOURS[0], PHASE_COLOURS[last]),
+                "{n}"
+            );
+            for (k, c) in colours.iter().enumerate() {
+                assert!(!colours[..k].contains(c), "{n} lines: colour {k} repeats");
+            }
+        }
+        assert_eq!(group_colour(1, 3), PHASE_COLOURS[4]);
+        assert_eq!(group_colour(0, 1), PHASE_COLOURS[0]);
+        assert_eq!(group_colour(9, 12), PHASE_COLOURS[1]);
     }
 }
