@@ -1,6 +1,8 @@
 //! One fluid step (solve + commit, direct-sum wake) at 1e3, 1e4 and 5e4 wake particles; one swimmer-like
 //! step with the fast wake (8 solves, as 8 coupling iterations, then the commit) at 2e4 particles, with and
-//! without the focus box of the body; and the influence-system solve by LU against the Newton-inverse update.
+//! without the focus box of the body; the influence-system solve by LU against the Newton-inverse update;
+//! and the search for wake particles that crossed the body in a trial step, with 2,000 particles lying
+//! beside the body as a slow swimmer's wake does (every particle inside the body's box).
 //!
 //! `cargo bench --bench fluid_step` (the 5e4 case takes about a minute on 2 cores).
 
@@ -187,5 +189,33 @@ fn solvers(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, step, coupled_step, solvers);
+/// 2,000 particles in a band along the rear half of the body, 2-12 mm from it on either side: inside the body's
+/// box, as the wake of a slow swimmer lies, so that the search tests every panel for each of them.
+fn wake_beside_body(m: usize) -> Particles {
+    let mut p = Particles::with_capacity(m);
+    for k in 0..m {
+        let s = k as f64 / m as f64;
+        let side = if k % 2 == 0 { 1.0 } else { -1.0 };
+        let x = 0.5 + 0.5 * s;
+        let env = 0.02 + 0.08 * x * x;
+        p.push(x, side * (env + 0.002 + 0.01 * (0.37 * k as f64).sin().abs()), 1e-4);
+    }
+    p
+}
+
+fn crossing_search(c: &mut Criterion) {
+    let (n, dt, m) = (20, 0.00125, 2_000);
+    let p = params(LinearSolver::Lu);
+    let fast = FastSum::new(p.kernel, FastSumParams::with_tolerance(1e-6));
+    let mut fluid = PanelMethod::new(p, n + 1, m + 16, Box::new(fast));
+    fluid.start(0.0, &Body::at(n, 0.0).kin()).unwrap();
+    fluid.set_wake(&wake_beside_body(m));
+    fluid.solve(dt, dt, &Body::at(n, dt).kin()).unwrap();
+    assert!(fluid.wake_crossing(1).is_none(), "the band must not cross the body");
+    c.bench_function("wake_crossing_2000_beside_body", |b| {
+        b.iter(|| black_box(fluid.wake_crossing(1)))
+    });
+}
+
+criterion_group!(benches, step, coupled_step, solvers, crossing_search);
 criterion_main!(benches);

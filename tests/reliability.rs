@@ -445,7 +445,7 @@ const FAIL_BASE: &str = "[structure]\nelements = 8\n[analysis]\nwindow_steps = 8
 
 #[test]
 fn an_absurd_feedback_gain_stretches_the_body() {
-    // chi = 1e4 N m against EI = 30 N m^2: the feedback moment pulls the body past its axial penalty.
+    // chi = 1e4 N m^2 against EI = 30 N m^2: the feedback moment pulls the body past its axial penalty.
     let case = format!("{FAIL_BASE}[numerics]\nduration = 0.8\n[actuation.feedback]\ndelay = 0.1\ngain = 1e4\n");
     assert_fails("gain", &case, "stretched", "the body stretched");
 }

@@ -159,13 +159,21 @@ impl Wake {
             }
         }
         let (lo_x, lo_y, hi_x, hi_y) = (lo_x - margin, lo_y - margin, hi_x + margin, hi_y + margin);
+        // The panel's side of (px, py): the normal coordinate times the panel's length, whose sign is the
+        // normal coordinate's.
+        let side = |bx: &[f64], by: &[f64], j: usize, px: f64, py: f64| {
+            let (ax, ay) = (bx[j], by[j]);
+            let (dx, dy) = (bx[j + 1] - ax, by[j + 1] - ay);
+            let (rx, ry) = (px - ax, py - ay);
+            dx * ry - dy * rx
+        };
         let local = |bx: &[f64], by: &[f64], j: usize, px: f64, py: f64| {
             let (ax, ay) = (bx[j], by[j]);
             let (dx, dy) = (bx[j + 1] - ax, by[j + 1] - ay);
             let l2 = dx * dx + dy * dy;
             let (rx, ry) = (px - ax, py - ay);
             // Tangential coordinate as a fraction of the panel, normal coordinate in metres.
-            ((rx * dx + ry * dy) / l2, (dx * ry - dy * rx) / l2.sqrt())
+            ((rx * dx + ry * dy) / l2, side(bx, by, j, px, py) / l2.sqrt())
         };
         for k in from..self.particles.len() {
             let (x0, y0) = (self.particles.x[k], self.particles.y[k]);
@@ -174,6 +182,13 @@ impl Wake {
                 continue;
             }
             for j in 0..tested {
+                // A particle that stayed on one side (or touched the panel's line) did not cross: the test
+                // below needs opposite signs, which the division by the length keeps, so the coordinates are
+                // computed only where the side changed, and every decision is the one they would give.
+                let (side0, side1) = (side(before.x, before.y, j, x0, y0), side(after.x, after.y, j, x1, y1));
+                if !((side0 < 0.0 && side1 > 0.0) || (side0 > 0.0 && side1 < 0.0)) {
+                    continue;
+                }
                 let (s0, e0) = local(before.x, before.y, j, x0, y0);
                 let (s1, e1) = local(after.x, after.y, j, x1, y1);
                 if e0 * e1 < 0.0 {
@@ -186,5 +201,110 @@ impl Wake {
             }
         }
         None
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::KernelKind;
+    use crate::wake::far::FarWakeParams;
+    use crate::wake::{DirectSum, FirstStep, Kernel};
+
+    /// The search as it was before it tested the sides first: both local coordinates on every panel.
+    fn every_panel(wake: &Wake, before: BodyNodes, after: BodyNodes, tested: usize) -> Option<(usize, usize, f64)> {
+        let local = |bx: &[f64], by: &[f64], j: usize, px: f64, py: f64| {
+            let (ax, ay) = (bx[j], by[j]);
+            let (dx, dy) = (bx[j + 1] - ax, by[j + 1] - ay);
+            let l2 = dx * dx + dy * dy;
+            let (rx, ry) = (px - ax, py - ay);
+            ((rx * dx + ry * dy) / l2, (dx * ry - dy * rx) / l2.sqrt())
+        };
+        for k in 0..wake.particles.len() {
+            let (x0, y0, x1, y1) = (
+                wake.particles.x[k],
+                wake.particles.y[k],
+                wake.trial.x[k],
+                wake.trial.y[k],
+            );
+            for j in 0..tested {
+                let (s0, e0) = local(before.x, before.y, j, x0, y0);
+                let (s1, e1) = local(after.x, after.y, j, x1, y1);
+                if e0 * e1 < 0.0 && (0.0..=1.0).contains(&(s0 + e0 / (e0 - e1) * (s1 - s0))) {
+                    return Some((k, j, e1));
+                }
+            }
+        }
+        None
+    }
+
+    /// A bent 10-panel body moving a little, and one particle at a time near it, moving by up to a panel's
+    /// length (on the panels' lines, at their ends and exactly still among them): the search finds what the
+    /// full test on every panel finds, to the bit, crossing or not.
+    #[test]
+    fn the_side_test_first_finds_what_the_full_test_finds() {
+        let mut seed = 0x2545_f491_4f6c_dd1d_u64;
+        let mut uniform = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let kernel = Kernel::new(KernelKind::Gaussian, 0.0025);
+        let evaluator = Box::new(DirectSum::new(kernel));
+        let mut wake = Wake::new(
+            kernel,
+            [0.0, 0.0],
+            FirstStep::AdamsBashforth,
+            FarWakeParams::default(),
+            4,
+            evaluator,
+        );
+        let n = 10;
+        let (mut crossed, mut on_line) = (0, 0);
+        for trial in 0..20_000 {
+            let phase = uniform();
+            let shape = |t: f64| -> (Vec<f64>, Vec<f64>) {
+                (0..=n)
+                    .map(|i| {
+                        let s = i as f64 / n as f64;
+                        (s, 0.1 * s * s * (6.0 * (s - t)).sin())
+                    })
+                    .unzip()
+            };
+            let (bx, by) = shape(phase);
+            let (ax, ay) = shape(phase + 0.01);
+            let j = (uniform() * n as f64) as usize;
+            let along = uniform();
+            let (px, py) = (bx[j] + along * (bx[j + 1] - bx[j]), by[j] + along * (by[j + 1] - by[j]));
+            let start = match trial % 4 {
+                // On the panel's line at the old time: its side is exactly zero there.
+                0 => (px, py),
+                _ => (px + 0.1 * (uniform() - 0.5), py + 0.1 * (uniform() - 0.5)),
+            };
+            let end = match trial % 5 {
+                0 => start,
+                _ => (start.0 + 0.1 * (uniform() - 0.5), start.1 + 0.1 * (uniform() - 0.5)),
+            };
+            on_line += usize::from(trial % 4 == 0);
+            wake.particles.clear();
+            wake.particles.push(start.0, start.1, 1e-3);
+            wake.trial.clear();
+            wake.trial.push(end.0, end.1, 1e-3);
+            let (before, after) = (BodyNodes { x: &bx, y: &by }, BodyNodes { x: &ax, y: &ay });
+            let found = wake.find_crossing(before, after, 1, 0);
+            let reference = every_panel(&wake, before, after, n - 1);
+            assert_eq!(
+                found.map(|(k, j, e)| (k, j, e.to_bits())),
+                reference.map(|(k, j, e)| (k, j, e.to_bits())),
+                "trial {trial}"
+            );
+            crossed += usize::from(found.is_some());
+        }
+        // Both outcomes are exercised.
+        assert!(
+            crossed > 1_000 && crossed < 19_000 && on_line > 0,
+            "{crossed} crossings"
+        );
     }
 }
