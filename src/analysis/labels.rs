@@ -94,8 +94,9 @@ pub fn label_run(mean_velocity: f64, frequency_hz: f64, series: &SampledRun, nat
 /// is zero or any of the three is not finite. 0.1 is a body whose speed rose by a tenth of V-bar within
 /// the window; a negative rise is a body slowing down.
 pub fn window_rise(halves: [f64; 2], mean_velocity: f64) -> Option<f64> {
+    // A half that is not finite makes the rise not finite too.
     let rise = (halves[1] - halves[0]) / mean_velocity;
-    (rise.is_finite() && halves.iter().all(|h| h.is_finite())).then_some(rise)
+    rise.is_finite().then_some(rise)
 }
 
 #[cfg(test)]

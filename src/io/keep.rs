@@ -72,8 +72,9 @@ pub fn keep(src: &Path, dest: &Path) -> Result<Kept, OutputError> {
             ));
         }
         let empty = fs::read_dir(dest).map_err(io_err(dest))?.next().is_none();
-        if !empty && read_marker(dest).as_ref() != Some(&marker) {
-            let what = match read_marker(dest) {
+        let theirs = read_marker(dest);
+        if !empty && theirs.as_ref() != Some(&marker) {
+            let what = match theirs {
                 Some(m) => format!(
                     "holds the output of `swimfsi {}`{}, not a copy of {}",
                     m.command,

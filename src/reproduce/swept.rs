@@ -119,11 +119,12 @@ pub fn label_points(sweep: &Sweep, out: &Path) -> anyhow::Result<Vec<LabelledPoi
             v => v.to_string(),
         };
         let optional = |v: Option<String>| v.unwrap_or_default();
-        let rise = |s: &serde_json::Value| {
-            let number = |v: &serde_json::Value| v.as_f64().unwrap_or(f64::NAN);
-            let halves = &s["mean_velocity_halves"];
-            window_rise([number(&halves[0]), number(&halves[1])], number(&s["mean_velocity"]))
-        };
+        let number = |v: &serde_json::Value| v.as_f64().unwrap_or(f64::NAN);
+        let halves = &p.summary["mean_velocity_halves"];
+        let rise = window_rise(
+            [number(&halves[0]), number(&halves[1])],
+            number(&p.summary["mean_velocity"]),
+        );
         let l = &p.labels;
         let row = [
             field("mean_velocity"),
@@ -133,7 +134,7 @@ pub fn label_points(sweep: &Sweep, out: &Path) -> anyhow::Result<Vec<LabelledPoi
             optional(l.mode.map(|m| m.to_string())),
             l.swims.to_string(),
             field("quasi_steady"),
-            optional(rise(&p.summary).map(|r| r.to_string())),
+            optional(rise.map(|r| r.to_string())),
             optional(l.takeover_s.map(|t| t.to_string())),
             field("stop_reason"),
             field("stopped_at_s"),
