@@ -35,6 +35,34 @@
 //! - **Delays and periods** are quoted relative to T1 = 1/F1 with F1 = `analysis.first_natural_frequency`
 //!   (the paper's Table 1 value, 1.071 Hz, unless a case says otherwise).
 //!
+//! ## Quickstart
+//!
+//! A case is the embedded default (the paper's swimmer under the feedback of its Fig. 2) with whatever a TOML
+//! fragment changes; it is validated before anything runs, and a bad value is refused with its key. A
+//! [`sim::Simulation`] then steps it, one [`sim::Observation`] a step:
+//!
+//! ```
+//! use swimfsi::config::Case;
+//! use swimfsi::sim::Simulation;
+//!
+//! let case = Case::from_toml_str("[actuation.feedback]\ngain = 10.0  # N m^2\n", "quickstart")?;
+//! let mut sim = Simulation::new(&case)?;
+//! let mut last = sim.observe();
+//! for _ in 0..100 {
+//!     last = sim.step()?;
+//! }
+//! assert_eq!(sim.steps(), 100);
+//! assert!((last.t - 100.0 * case.numerics.dt).abs() < 1e-12);
+//! println!("t = {:.3} s: V_par = {:.2e} m/s, tail at {:.2e} m", last.t, last.v_par, last.tail_lateral);
+//!
+//! let refused = Case::from_toml_str("[structure]\ndamping = -1.0\n", "quickstart").unwrap_err();
+//! assert!(refused.to_string().contains("structure.damping"));
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+//!
+//! A whole run with its files, its stopping rule and its checkpoints is [`run::run_case`]; a parameter study
+//! is [`sweep::run_sweep`]; the command line (`swimfsi run`, `swimfsi sweep`, `swimfsi reproduce`) wraps both.
+//!
 //! ## The modules and the paper
 //!
 //! The paper has one methods section (§2, Methodology) and four sections of results (§3.1 to §3.4); its
