@@ -5,13 +5,15 @@
 //! same numbers: [`case`] over [`swimfsi::Case`] (dotted keys through the case's TOML table, validated by
 //! [`swimfsi::Case::from_toml_str`] with the command line's messages), [`run`] over
 //! [`swimfsi::run::run_case_with`] and [`swimfsi::run::resume_run`], [`study`] over the modal analysis,
-//! [`swimfsi::delay::Chart`], [`swimfsi::sweep::run_sweep`] and [`swimfsi::io::keep::keep`]. The GIL is released while Rust computes.
+//! [`swimfsi::delay::Chart`], [`swimfsi::sweep::run_sweep`] and [`swimfsi::io::keep::keep`], [`onset`] over
+//! [`swimfsi::onset::OnsetRequest`]. The GIL is released while Rust computes.
 //! Units are SI throughout, as in the library; the conventions (head at s = 0, signs, the body frame of
 //! V_par and V_perp) are the crate's (`src/lib.rs` of the repository).
 
 use pyo3::prelude::*;
 
 mod case;
+mod onset;
 mod run;
 mod study;
 
@@ -28,6 +30,7 @@ pyo3::create_exception!(
 /// Case: a simulation case (the paper's Fig. 2 swimmer by default), set by dotted keys.
 /// run, resume: a whole run, its time series as NumPy arrays and its summary as a dict.
 /// modes: natural frequencies of the body (Hz). stability: the reduced model's chart (Fig. 8).
+/// onset: the full model's linear stability, which mode grows where along tau/T1, in seconds.
 /// sweep: a resumable parameter study as a dict of NumPy arrays; keep: its results without the time series.
 /// Units are SI.
 #[pymodule]
@@ -41,6 +44,7 @@ fn swimfsi_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(study::stability, m)?)?;
     m.add_function(wrap_pyfunction!(study::sweep, m)?)?;
     m.add_function(wrap_pyfunction!(study::keep, m)?)?;
+    m.add_function(wrap_pyfunction!(onset::onset, m)?)?;
     m.add("SimulationError", m.py().get_type::<SimulationError>())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

@@ -45,10 +45,11 @@ def cli_short_run(cli, tmp_path_factory):
 
 
 def read_csv(path: Path):
-    """A CSV file's header and its columns as float64 arrays, parsed by Python's own float()."""
+    """A CSV file's header and its columns as float64 arrays, parsed by Python's own float() (NaN where a
+    field is empty, as the library writes a NaN)."""
     lines = path.read_text().splitlines()
     header = lines[0].split(",")
-    rows = [[float(x) for x in line.split(",")] for line in lines[1:]]
+    rows = [[float(x) if x else np.nan for x in line.split(",")] for line in lines[1:]]
     return header, np.array(rows).T
 
 
@@ -305,3 +306,60 @@ def test_a_kept_sweep_has_no_time_series_and_resumes_in_its_copy(tmp_path):
     assert list(again["mean_velocity"]) == list(table["mean_velocity"])
     with pytest.raises(OSError, match="inside it"):
         swimfsi.keep(tmp_path / "run", tmp_path / "run" / "copy")
+
+
+def test_onset_equals_the_cli_csv(cli, tmp_path):
+    args = ["--tau-over-t1", "0.1:2:0.1", "--gain", "2.5,7.5", "--damping", "0.005,0.01", "--speed", "0.3"]
+    subprocess.run([str(cli), "onset", "--out", str(tmp_path), *args], check=True, capture_output=True)
+    header, rows = read_csv(tmp_path / "onset.csv")
+    taus = np.unique(rows[header.index("tau_over_t1")])
+    chart = swimfsi.onset(tau_over_t1=taus, gain=[2.5, 7.5], damping=np.array([0.005, 0.01]), speed=0.3)
+    shape = (2, 2, len(taus), 4)
+    assert len(taus) == 20 and chart["growth_rate_per_s"].shape == shape
+    for name in ["growth_rate_per_s", "frequency_hz", "growth_rate_wake_per_s", "frequency_wake_hz"]:
+        assert np.array_equal(rows[header.index(name)].reshape(shape), chart[name], equal_nan=True), name
+    assert np.array_equal(rows[header.index("tau_steps")].reshape(shape)[0, 0, :, 0], chart["tau_steps"])
+    assert np.array_equal(rows[header.index("tau_s")].reshape(shape)[0, 0, :, 0], chart["tau_s"])
+    # The wake's share at 0.3 m/s moves the roots.
+    assert not np.array_equal(chart["growth_rate_per_s"], chart["growth_rate_wake_per_s"])
+    # windows.csv prints its ends to 4 decimals and its peak rates to 6.
+    lines = (tmp_path / "windows.csv").read_text().splitlines()[1:]
+    windows = [line.split(",") for line in lines]
+    w = chart["windows"]
+    assert len(windows) == len(w["kind"]) > 0
+    assert [r[2] for r in windows] == list(w["kind"])
+    assert [int(r[3]) for r in windows] == list(w["mode"])
+    assert np.array_equal([float(r[0]) for r in windows], w["eta"])
+    assert np.allclose([float(r[4]) for r in windows], w["from_tau_over_t1"], rtol=0, atol=5e-5)
+    assert np.allclose([float(r[5]) for r in windows], w["to_tau_over_t1"], rtol=0, atol=5e-5)
+    assert np.allclose([float(r[6]) for r in windows], w["peak_growth_rate_per_s"], rtol=0, atol=5e-7)
+
+
+def test_onset_defaults_are_the_clis_and_bad_values_raise(cli, tmp_path):
+    subprocess.run([str(cli), "onset", "--out", str(tmp_path)], check=True, capture_output=True)
+    header, rows = read_csv(tmp_path / "onset.csv")
+    chart = swimfsi.onset()
+    assert chart["tau_over_t1"][0] == 0.02 and chart["tau_over_t1"][-1] == 3.0
+    assert list(chart["gain"]) == [7.5] and list(chart["damping"]) == [0.005]
+    assert np.array_equal(rows[header.index("growth_rate_per_s")], chart["growth_rate_per_s"].ravel(), equal_nan=True)
+    # Without feedback each mode is a Kelvin-Voigt damped oscillator at its fluid-loaded frequency:
+    # lambda = -eta omega^2 / 2 +- i omega sqrt(1 - (eta omega / 2)^2).
+    free = swimfsi.onset(tau_over_t1=[0.5, 1.0], gain=[0.0], damping=[0.005, 0.02])
+    omega = 2 * np.pi * free["frequencies_hz"]
+    for i, eta in enumerate([0.005, 0.02]):
+        for k in range(2):
+            assert np.allclose(free["growth_rate_per_s"][i, 0, k], -eta * omega**2 / 2, rtol=1e-9, atol=0)
+            damped = omega * np.sqrt(1 - (eta * omega / 2) ** 2) / (2 * np.pi)
+            assert np.allclose(free["frequency_hz"][i, 0, k], damped, rtol=1e-9, atol=0)
+    with pytest.raises(ValueError, match=r"damping eta \(s\) = -1 is not allowed"):
+        swimfsi.onset(damping=[-1.0])
+    with pytest.raises(ValueError, match="tau/T1 = 0.5 is not allowed \\(strictly ascending\\)"):
+        swimfsi.onset(tau_over_t1=[1.0, 0.5])
+    with pytest.raises(ValueError, match="99 modes asked for"):
+        swimfsi.onset(modes=99)
+    with pytest.raises(ValueError, match="2 wake panels: allowed: at least 10"):
+        swimfsi.onset(speed=0.3, wake_panels=2)
+    with pytest.raises(ValueError, match='actuation.kind = "heave"'):
+        swimfsi.onset(swimfsi.Case({"actuation.kind": "heave"}))
+    with pytest.raises(TypeError, match="gain: a sequence of numbers"):
+        swimfsi.onset(gain="7.5")

@@ -3,8 +3,8 @@
 //! [`crate::viz::onset`]. Every option is checked before any work starts.
 
 use crate::Case;
-use crate::config::ActuationKind;
-use crate::onset::{LinearModel, OnsetChart, OnsetSpec, delay_steps_of};
+use crate::onset::request::{DEFAULT_MODES, DEFAULT_WAKE_PANELS, MIN_WAKE_PANELS};
+use crate::onset::{OnsetChart, OnsetError, OnsetRequest, TauGrid, delay_steps_of};
 use crate::viz::onset::write_onset;
 use anyhow::bail;
 use std::path::PathBuf;
@@ -27,14 +27,14 @@ pub struct Args {
     #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
     pub damping: Option<Vec<f64>>,
     /// Bending modes in the model (their rows in onset.csv): 1 up to the discretisation's count.
-    #[arg(long, default_value_t = 4)]
+    #[arg(long, default_value_t = DEFAULT_MODES)]
     pub modes: usize,
     /// Swimming speed U (m/s) of the wake's share (growth_rate_wake_per_s): 0 is the onset at rest, where the
     /// linearised wake adds nothing; a swimming state's V-bar asks whether it is stable.
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub speed: f64,
-    /// Panels of the wake's frequency-domain panel model (>= 10).
-    #[arg(long, default_value_t = 100)]
+    /// Panels of the wake's frequency-domain panel model (>= 10; used only with --speed above 0).
+    #[arg(long, default_value_t = DEFAULT_WAKE_PANELS)]
     pub wake_panels: usize,
     /// Overwrite the files of a previous `swimfsi onset` in --out.
     #[arg(long)]
@@ -55,10 +55,7 @@ pub struct Args {
     pub no_calibration: bool,
 }
 
-/// Most grid delays accepted (the chart's cost is linear in them).
-const MAX_DELAYS: usize = 100_000;
-
-/// Parses FROM:TO:STEP into the grid FROM, FROM + STEP, ... <= TO (+ a round-off allowance).
+/// Parses FROM:TO:STEP into the grid of [`TauGrid::delays`], the errors naming the option.
 fn parse_range(text: &str) -> anyhow::Result<Vec<f64>> {
     let allowed = "FROM:TO:STEP with 0 <= FROM < TO and STEP > 0, e.g. 0.02:3:0.01";
     let parts: Vec<&str> = text.split(':').collect();
@@ -68,18 +65,10 @@ fn parse_range(text: &str) -> anyhow::Result<Vec<f64>> {
     let Some([from, to, step]) = values.as_deref().map(|v| [v[0], v[1], v[2]]) else {
         bail!("--tau-over-t1 {text:?}: not three numbers; allowed: {allowed}");
     };
-    if !(from.is_finite() && to.is_finite() && step.is_finite() && from >= 0.0 && to > from && step > 0.0) {
-        bail!("--tau-over-t1 {text:?}: allowed: {allowed}");
-    }
-    let count = ((to - from) / step + 1e-9).floor() as usize + 1;
-    if count > MAX_DELAYS {
-        bail!("--tau-over-t1 {text:?}: {count} delays, at most {MAX_DELAYS} allowed");
-    }
-    // Each grid value from its index, so that 0.02 + k 0.01 does not accumulate round-off.
-    // Rounded to 1e-12 so that a grid value prints as typed (0.58, not 0.5800000000000001).
-    Ok((0..count)
-        .map(|k| ((from + k as f64 * step) * 1e12).round() / 1e12)
-        .collect())
+    TauGrid { from, to, step }.delays().map_err(|e| match e {
+        OnsetError::Grid { rule, .. } => anyhow::anyhow!("--tau-over-t1 {text:?}: {rule}; allowed: {allowed}"),
+        other => other.into(),
+    })
 }
 
 fn check_list(option: &str, values: &[f64], rule: &str, ok: impl Fn(f64) -> bool) -> anyhow::Result<()> {
@@ -102,19 +91,37 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
 /// `reproduce onset` has claimed the directory already, for the figures' contract.
 pub fn run_claimed(a: &Args, claim: impl FnOnce(&Case) -> Result<(), crate::io::OutputError>) -> anyhow::Result<()> {
     let case = Case::load(a.case.as_deref())?;
-    if case.actuation.kind == ActuationKind::Heave {
-        bail!(
-            "actuation.kind = \"heave\": the onset analysis is of the free body under delayed feedback; allowed: \
-             \"feedback\", \"wave\" or \"none\" (the feedback section's gain and delay are used)"
-        );
+    let request = OnsetRequest {
+        tau_over_t1: parse_range(&a.tau_over_t1)?,
+        gain: a.gain.clone(),
+        damping: a.damping.clone(),
+        modes: a.modes,
+        speed: a.speed,
+        wake_panels: a.wake_panels,
+    };
+    if let Some(gain) = &request.gain {
+        check_list("--gain", gain, "finite numbers (N m^2 per unit span)", f64::is_finite)?;
     }
-    let tau_over_t1 = parse_range(&a.tau_over_t1)?;
-    let gain = a.gain.clone().unwrap_or(vec![case.actuation.feedback.gain]);
-    let damping = a.damping.clone().unwrap_or(vec![case.structure.damping]);
-    check_list("--gain", &gain, "finite numbers (N m^2 per unit span)", f64::is_finite)?;
-    check_list("--damping", &damping, "finite numbers >= 0 (s)", |v| {
-        v.is_finite() && v >= 0.0
+    if let Some(damping) = &request.damping {
+        check_list("--damping", damping, "finite numbers >= 0 (s)", |v| {
+            v.is_finite() && v >= 0.0
+        })?;
+    }
+    let (spec, model) = request.prepare(&case).map_err(|e| match e {
+        OnsetError::Modes { available, .. } => {
+            anyhow::anyhow!(
+                "--modes {}: allowed: 1..={available} (the case's bending modes)",
+                a.modes
+            )
+        }
+        OnsetError::WakePanels { .. } => anyhow::anyhow!(
+            "--wake-panels {}: allowed: {MIN_WAKE_PANELS} or more (with --speed above 0)",
+            a.wake_panels
+        ),
+        refused @ (OnsetError::Heave | OnsetError::Parameter { .. } | OnsetError::NoValues { .. }) => refused.into(),
+        other => anyhow::Error::from(other).context("the linear model of the straight body"),
     })?;
+    let (gain, damping) = (&spec.gain, &spec.damping);
     let measure = match &a.measure {
         None => None,
         Some(delays) => {
@@ -155,28 +162,10 @@ pub fn run_claimed(a: &Args, claim: impl FnOnce(&Case) -> Result<(), crate::io::
             ))
         }
     };
-    let spec = OnsetSpec {
-        damping,
-        gain,
-        tau_over_t1,
-        dt: case.numerics.dt,
-        first_natural_frequency: case.analysis.first_natural_frequency,
-        speed: a.speed,
-    };
-    spec.validate()?;
-    let model = LinearModel::from_case(&case, a.modes).map_err(|e| match e {
-        crate::onset::OnsetError::Modes { available, .. } => {
-            anyhow::anyhow!(
-                "--modes {}: allowed: 1..={available} (the case's bending modes)",
-                a.modes
-            )
-        }
-        other => anyhow::Error::from(other).context("the linear model of the straight body"),
-    })?;
     claim(&case)?;
 
     let start = std::time::Instant::now();
-    let wake = (a.speed > 0.0).then(|| model.wake_table(&case, a.speed, a.wake_panels));
+    let wake = request.wake_table(&case, &model);
     let chart = OnsetChart::compute(&model, &spec, wake.as_ref())?;
     let chart_seconds = start.elapsed().as_secs_f64();
 
@@ -317,13 +306,20 @@ fn write_measurement(m: &crate::onset::measure::Measurement, out: &std::path::Pa
 
 #[cfg(test)]
 mod tests {
-    use super::parse_range;
+    use super::{Args, parse_range};
+    use crate::onset::request::DEFAULT_TAU_OVER_T1;
+    use clap::Args as _;
 
     #[test]
     fn ranges_parse_and_bad_ones_name_the_option() {
-        let g = parse_range("0.02:3:0.01").unwrap();
-        assert_eq!(g.len(), 299);
-        assert!((g[298] - 3.0).abs() < 1e-12);
+        // The flag's default is the library's default grid.
+        let default = Args::augment_args(clap::Command::new("onset"))
+            .get_arguments()
+            .find(|a| a.get_id() == "tau_over_t1")
+            .and_then(|a| a.get_default_values().first().map(|v| v.to_string_lossy().into_owned()))
+            .unwrap();
+        let g = parse_range(&default).unwrap();
+        assert_eq!(g, DEFAULT_TAU_OVER_T1.delays().unwrap());
         for bad in ["1:0:0.1", "0:1", "a:1:0.1", "0:1:0", "-1:1:0.1", "0:1:1e-9"] {
             let e = parse_range(bad).unwrap_err().to_string();
             assert!(e.contains("--tau-over-t1") && e.contains(bad), "{e}");

@@ -120,6 +120,15 @@ impl OnsetSpec {
     /// Checks every value; the error names the first bad one.
     pub fn validate(&self) -> Result<(), OnsetError> {
         let bad = |what, value, rule| Err(OnsetError::Parameter { what, value, rule });
+        for (what, values) in [
+            ("damping eta (s)", &self.damping),
+            ("gain chi", &self.gain),
+            ("delay tau/T1", &self.tau_over_t1),
+        ] {
+            if values.is_empty() {
+                return Err(OnsetError::NoValues { what });
+            }
+        }
         for &e in &self.damping {
             if !(e.is_finite() && e >= 0.0) {
                 return bad("damping eta (s)", e, "finite and >= 0");

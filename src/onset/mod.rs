@@ -22,11 +22,13 @@
 pub mod chart;
 pub mod measure;
 pub mod model;
+pub mod request;
 pub mod roots;
 pub mod wake;
 
 pub use chart::{OnsetChart, OnsetRow, OnsetSpec, Window, WindowKind, delay_steps_of};
 pub use model::{LinearModel, ModalProjection};
+pub use request::{OnsetRequest, TauGrid};
 pub use roots::{ModalDde, Root, scalar_roots};
 
 /// Errors of the onset analysis.
@@ -58,6 +60,29 @@ pub enum OnsetError {
         value: f64,
         rule: &'static str,
     },
+    /// A list of swept values is empty.
+    #[error("onset: no {what} given (allowed: at least one)")]
+    NoValues { what: &'static str },
+    /// A delay grid FROM:TO:STEP is not one.
+    #[error("onset: delays tau/T1 from {from} to {to} by {step}: {rule}")]
+    Grid {
+        from: f64,
+        to: f64,
+        step: f64,
+        rule: String,
+    },
+    /// Too few panels for the wake's model.
+    #[error(
+        "onset: {panels} wake panels: allowed: at least {} (the wake's model, used at a speed above 0)",
+        request::MIN_WAKE_PANELS
+    )]
+    WakePanels { panels: usize },
+    /// The case is the heave rig.
+    #[error(
+        "onset: actuation.kind = \"heave\": the onset analysis is of the free body under delayed feedback; allowed: \
+         \"feedback\", \"wave\" or \"none\" (the feedback section's gain and delay are used)"
+    )]
+    Heave,
     /// The structural model could not be built.
     #[error(transparent)]
     Beam(#[from] crate::beam::BeamError),

@@ -1,0 +1,225 @@
+//! A chart asked of a case ([`OnsetRequest`]): the delays, gains, dampings, modes and the wake's speed that
+//! `swimfsi onset` and Python's `swimfsi.onset` take, checked against the case before any work, the case's
+//! own gain and damping where none are given.
+
+use super::wake::WakeTable;
+use super::{LinearModel, OnsetChart, OnsetError, OnsetSpec};
+use crate::Case;
+use crate::config::ActuationKind;
+
+/// The default delay grid (tau/T1): from 0.02 to 3 by 0.01, the range of the paper's Fig. 6-8.
+pub const DEFAULT_TAU_OVER_T1: TauGrid = TauGrid {
+    from: 0.02,
+    to: 3.0,
+    step: 0.01,
+};
+
+/// Bending modes of the model by default: the first four, one above the highest the paper's swimmers swim in.
+pub const DEFAULT_MODES: usize = 4;
+
+/// Panels of the wake's frequency-domain panel model by default ([`super::wake`]): on a rigid heaving plate
+/// at k = 0.5 its damping is 0.14% from Theodorsen's there, converging at first order in the panel length
+/// (tests/onset.rs, docs/onset.md).
+pub const DEFAULT_WAKE_PANELS: usize = 100;
+
+/// Fewest panels of the wake's model accepted: at first order from the default's error, about 1.4% on the
+/// heaving plate at 10 panels, and worse below.
+pub const MIN_WAKE_PANELS: usize = 10;
+
+/// Most grid delays accepted (the chart's cost is linear in them).
+pub const MAX_DELAYS: usize = 100_000;
+
+/// Delays tau/T1 from `from` to `to` (inclusive) by `step` (dimensionless).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TauGrid {
+    /// First delay (>= 0).
+    pub from: f64,
+    /// Last delay (> from), included when the steps reach it to round-off.
+    pub to: f64,
+    /// Spacing (> 0).
+    pub step: f64,
+}
+
+impl TauGrid {
+    /// The delays from, from + step, ... <= to, each from its index (so that 0.02 + k 0.01 does not
+    /// accumulate round-off) rounded to 1e-12 (so that a delay prints as typed: 0.58, not
+    /// 0.5800000000000001). Refuses a grid that is not 0 <= from < to, step > 0, or has more than
+    /// [`MAX_DELAYS`] delays.
+    pub fn delays(&self) -> Result<Vec<f64>, OnsetError> {
+        let TauGrid { from, to, step } = *self;
+        if !(from.is_finite() && to.is_finite() && step.is_finite() && from >= 0.0 && to > from && step > 0.0) {
+            return Err(OnsetError::Grid {
+                from,
+                to,
+                step,
+                rule: "0 <= FROM < TO and STEP > 0, all finite".into(),
+            });
+        }
+        let count = ((to - from) / step + 1e-9).floor() as usize + 1;
+        if count > MAX_DELAYS {
+            return Err(OnsetError::Grid {
+                from,
+                to,
+                step,
+                rule: format!("{count} delays, at most {MAX_DELAYS} allowed"),
+            });
+        }
+        Ok((0..count)
+            .map(|k| ((from + k as f64 * step) * 1e12).round() / 1e12)
+            .collect())
+    }
+}
+
+/// What to chart of a case.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OnsetRequest {
+    /// Delays tau/T1 (dimensionless, >= 0, strictly ascending).
+    pub tau_over_t1: Vec<f64>,
+    /// Feedback gains chi (N m^2 per unit span); None: the case's `actuation.feedback.gain`.
+    pub gain: Option<Vec<f64>>,
+    /// Kelvin–Voigt coefficients eta (s, >= 0); None: the case's `structure.damping`.
+    pub damping: Option<Vec<f64>>,
+    /// Bending modes of the model: 1 up to the discretisation's count.
+    pub modes: usize,
+    /// Swimming speed U of the wake's share (m/s, >= 0; 0: the onset at rest, where the share is zero).
+    pub speed: f64,
+    /// Panels of the wake's model (>= [`MIN_WAKE_PANELS`]); used only at a speed above 0.
+    pub wake_panels: usize,
+}
+
+impl OnsetRequest {
+    /// The default chart of a case: [`DEFAULT_TAU_OVER_T1`], its own gain and damping, [`DEFAULT_MODES`],
+    /// at rest.
+    pub fn of_case_defaults() -> OnsetRequest {
+        OnsetRequest {
+            tau_over_t1: DEFAULT_TAU_OVER_T1.delays().expect("the default grid is valid"),
+            gain: None,
+            damping: None,
+            modes: DEFAULT_MODES,
+            speed: 0.0,
+            wake_panels: DEFAULT_WAKE_PANELS,
+        }
+    }
+
+    /// Checks the request against `case` and builds the case's linear model: every refusal ([`OnsetError`]
+    /// naming the value and the rule) comes before the chart's work. A heave case is refused: its body is
+    /// held at the head, and the onset analysis is of the free body under delayed feedback.
+    pub fn prepare(&self, case: &Case) -> Result<(OnsetSpec, LinearModel), OnsetError> {
+        if case.actuation.kind == ActuationKind::Heave {
+            return Err(OnsetError::Heave);
+        }
+        let spec = OnsetSpec {
+            damping: self.damping.clone().unwrap_or(vec![case.structure.damping]),
+            gain: self.gain.clone().unwrap_or(vec![case.actuation.feedback.gain]),
+            tau_over_t1: self.tau_over_t1.clone(),
+            dt: case.numerics.dt,
+            first_natural_frequency: case.analysis.first_natural_frequency,
+            speed: self.speed,
+        };
+        spec.validate()?;
+        if self.speed > 0.0 && self.wake_panels < MIN_WAKE_PANELS {
+            return Err(OnsetError::WakePanels {
+                panels: self.wake_panels,
+            });
+        }
+        let model = LinearModel::from_case(case, self.modes)?;
+        Ok((spec, model))
+    }
+
+    /// The wake's share at the request's speed, None at rest ([`LinearModel::wake_table`]).
+    pub fn wake_table(&self, case: &Case, model: &LinearModel) -> Option<WakeTable> {
+        (self.speed > 0.0).then(|| model.wake_table(case, self.speed, self.wake_panels))
+    }
+
+    /// [`Self::prepare`], then the chart ([`OnsetChart::compute`]) with the wake's share of
+    /// [`Self::wake_table`]: the model, the wake's table and the chart.
+    pub fn chart(&self, case: &Case) -> Result<(LinearModel, Option<WakeTable>, OnsetChart), OnsetError> {
+        let (spec, model) = self.prepare(case)?;
+        let wake = self.wake_table(case, &model);
+        let chart = OnsetChart::compute(&model, &spec, wake.as_ref())?;
+        Ok((model, wake, chart))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_default_grid_has_its_ends_as_typed() {
+        let g = DEFAULT_TAU_OVER_T1.delays().unwrap();
+        assert_eq!(g.len(), 299);
+        assert_eq!(g[0], 0.02);
+        assert_eq!(g[56], 0.58);
+        assert_eq!(g[298], 3.0);
+        let bad = |from, to, step| TauGrid { from, to, step }.delays().unwrap_err().to_string();
+        for (from, to, step) in [(1.0, 0.0, 0.1), (0.0, 1.0, 0.0), (-1.0, 1.0, 0.1), (0.0, f64::NAN, 0.1)] {
+            assert!(
+                bad(from, to, step).contains("0 <= FROM < TO"),
+                "{}",
+                bad(from, to, step)
+            );
+        }
+        assert!(bad(0.0, 1.0, 1e-9).contains("at most 100000"));
+    }
+
+    #[test]
+    fn bad_requests_are_refused_before_the_model_is_built() {
+        let case = Case::default();
+        let ok = OnsetRequest {
+            tau_over_t1: vec![0.5, 1.0],
+            ..OnsetRequest::of_case_defaults()
+        };
+        let (spec, model) = ok.prepare(&case).unwrap();
+        assert_eq!((spec.gain, spec.damping), (vec![7.5], vec![0.005]));
+        assert_eq!(model.modes(), DEFAULT_MODES);
+        let refused = |r: OnsetRequest, case: &Case| r.prepare(case).unwrap_err().to_string();
+        let e = refused(
+            OnsetRequest {
+                damping: Some(vec![0.01, -1.0]),
+                ..ok.clone()
+            },
+            &case,
+        );
+        assert!(e.contains("damping") && e.contains("-1"), "{e}");
+        let e = refused(
+            OnsetRequest {
+                gain: Some(vec![]),
+                ..ok.clone()
+            },
+            &case,
+        );
+        assert!(e.contains("gain"), "{e}");
+        let e = refused(
+            OnsetRequest {
+                tau_over_t1: vec![1.0, 0.5],
+                ..ok.clone()
+            },
+            &case,
+        );
+        assert!(e.contains("ascending"), "{e}");
+        let e = refused(
+            OnsetRequest {
+                speed: 0.3,
+                wake_panels: 3,
+                ..ok.clone()
+            },
+            &case,
+        );
+        assert!(e.contains("3 wake panels") && e.contains("at least 10"), "{e}");
+        // At rest the wake's model is not used, so its panels do not matter.
+        assert!(
+            OnsetRequest {
+                wake_panels: 3,
+                ..ok.clone()
+            }
+            .prepare(&case)
+            .is_ok()
+        );
+        let e = refused(OnsetRequest { modes: 0, ..ok.clone() }, &case);
+        assert!(e.contains("allowed: 1..="), "{e}");
+        let mut heave = case.clone();
+        heave.actuation.kind = ActuationKind::Heave;
+        assert!(refused(ok, &heave).contains("heave"));
+    }
+}
