@@ -179,8 +179,9 @@ def sweep(
     (its effective value), ``status`` ("finished", "failed" or "missing"), then ``mean_velocity`` (m/s),
     ``frequency_hz``, ``period_s``, ``period_over_t1``, ``tail_amplitude_m``, ``amplitude_ratio``, ...,
     ``wall_time_s``, ``cpu_time_s``; numbers as float64 with NaN where empty.
-    Ctrl-C is acted on only when the sweep returns (the library's sweep has no stop hook yet); stopping
-    the process instead keeps every finished point."""
+    KeyboardInterrupt (Ctrl-C, checked every 0.1 s of wall time) starts no more points and stops the
+    running ones after their step with a checkpoint; it is raised naming ``out``, and the same call there
+    continues the sweep (a temporary directory is then kept)."""
 
 def keep(dir: _Path, dest: _Path) -> dict[str, int]:
     """Copies the result directory ``dir`` (a run's or a sweep's) into ``dest`` without its time series,

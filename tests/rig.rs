@@ -184,6 +184,7 @@ fn rig_amplitude_ratio_peaks_at_the_first_fluid_loaded_frequency() {
             shard: None,
             retry_failed: false,
             progress: None,
+            stop: None,
         },
     )
     .unwrap();

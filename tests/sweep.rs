@@ -1,6 +1,7 @@
 //! Sweeps: parallel results equal serial ones, an interrupted sweep resumes without rerunning finished
-//! points, shards are disjoint, cover the sweep and collect into the unsharded results, and a sweep kept
-//! without its time series continues in the copy.
+//! points, a signalled one checkpoints its running points and resumes them, shards are disjoint, cover the
+//! sweep and collect into the unsharded results, and a sweep kept without its time series continues in the
+//! copy.
 
 mod common;
 
@@ -307,5 +308,102 @@ fn a_kept_sweep_continues_in_its_copy_running_only_its_missing_points() {
         "the missing point did not run"
     );
     assert_eq!(results(&kept), results(&out));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// SIGTERM stops a sweep's running points after their step, each with a checkpoint and neither failed nor
+/// finished; the exit code is 130, and the same command again resumes them: the results and time series
+/// equal an uninterrupted sweep's to the byte.
+#[test]
+fn a_signalled_sweep_checkpoints_its_running_points_and_resumes_them() {
+    let dir = scratch("signalled");
+    let file = dir.join("sweep.toml");
+    std::fs::create_dir_all(&dir).unwrap();
+    // Two points of 2 s of the default swimmer (1,600 steps each), both running at once.
+    std::fs::write(
+        &file,
+        "[sweep]\n[[sweep.parameter]]\nkey = \"structure.damping\"\nvalues = [0.005, 0.01]\n\
+         [case]\nnumerics.duration = 2.0\nanalysis.window_steps = 400\n",
+    )
+    .unwrap();
+    let out = dir.join("stopped");
+    let mut child = Command::new(EXE)
+        .arg("sweep")
+        .arg(&file)
+        .arg("--out")
+        .arg(&out)
+        .args(["--jobs", "2", "--quiet"])
+        .spawn()
+        .unwrap();
+    let point_dirs = |out: &Path| -> Vec<PathBuf> {
+        let mut v: Vec<PathBuf> = std::fs::read_dir(out.join("points"))
+            .map(|entries| entries.map(|e| e.unwrap().path()).collect())
+            .unwrap_or_default();
+        v.sort();
+        v
+    };
+    // Both runs have started once each has written its case.
+    let start = Instant::now();
+    while point_dirs(&out).iter().filter(|d| d.join("case.toml").exists()).count() < 2 {
+        assert!(start.elapsed() < Duration::from_secs(60), "the points did not start");
+        assert!(child.try_wait().unwrap().is_none(), "the sweep ended before the signal");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    std::thread::sleep(Duration::from_millis(200));
+    // SAFETY: kill(2) on the child's pid, a process this test started and has not reaped.
+    let rc = unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGTERM) };
+    assert_eq!(rc, 0);
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(130), "a stopped sweep exits with 130");
+    for d in point_dirs(&out) {
+        assert!(
+            !d.join("summary.json").exists(),
+            "{} finished before the signal",
+            d.display()
+        );
+        assert!(!d.join("error.txt").exists(), "{} was marked failed", d.display());
+        let checkpoints: Vec<PathBuf> = std::fs::read_dir(d.join("checkpoints"))
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .collect();
+        assert!(!checkpoints.is_empty(), "{} has no checkpoint", d.display());
+    }
+    let table = std::fs::read_to_string(out.join("results.csv")).unwrap();
+    assert_eq!(table.matches(",missing,").count(), 2, "{table}");
+
+    sweep(&file, &out, &[]);
+    sweep(&file, &dir.join("uninterrupted"), &[]);
+    assert_eq!(results(&out), results(&dir.join("uninterrupted")));
+    assert_eq!(timeseries(&out), timeseries(&dir.join("uninterrupted")));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A sweep whose stop flag is up from the start runs nothing: every point is interrupted (not failed),
+/// `missing` in results.csv, and has no directory of its own.
+#[test]
+fn a_sweep_stopped_before_it_starts_runs_no_point() {
+    use std::sync::Arc;
+    use std::sync::atomic::AtomicBool;
+    use swimfsi::sweep::{PointOutcome, Sweep, SweepInterrupted, SweepOptions, run_sweep};
+    let dir = scratch("stopped-first");
+    let sweep = Sweep::from_file(&sweep_file(&dir, 1.0)).unwrap();
+    let out = dir.join("out");
+    let options = SweepOptions {
+        out: out.clone(),
+        jobs: 2,
+        shard: None,
+        retry_failed: false,
+        progress: None,
+        stop: Some(Arc::new(AtomicBool::new(true))),
+    };
+    let outcomes = run_sweep(&sweep, &options).unwrap();
+    assert_eq!(outcomes.len(), 6);
+    assert!(outcomes.iter().all(|(_, o)| *o == PointOutcome::Interrupted));
+    let stopped = SweepInterrupted::of(&out, &outcomes).unwrap();
+    assert_eq!((stopped.finished, stopped.unfinished), (0, 6));
+    assert!(stopped.to_string().contains("the same command again continues it"));
+    let table = std::fs::read_to_string(out.join("results.csv")).unwrap();
+    assert_eq!(table.matches(",missing,").count(), 6, "{table}");
+    assert_eq!(std::fs::read_dir(out.join("points")).unwrap().count(), 0);
     std::fs::remove_dir_all(&dir).unwrap();
 }

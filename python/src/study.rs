@@ -6,16 +6,19 @@ use crate::case::PyCase;
 use crate::run::{json_to_python, temporary_dir};
 use numpy::IntoPyArray;
 use numpy::ndarray::Array2;
-use pyo3::exceptions::{PyOSError, PyRuntimeError, PyTypeError, PyValueError};
+use pyo3::exceptions::{PyKeyboardInterrupt, PyOSError, PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
 use swimfsi::Case;
 use swimfsi::beam::{BeamParams, Support, natural_frequencies_supported};
 use swimfsi::coupling::{case_support, fluid_loaded_frequencies_supported};
 use swimfsi::delay::chart::Curve;
 use swimfsi::delay::{Chart, ChartError, ChartSpec};
-use swimfsi::sweep::{PointOutcome, Sweep, SweepOptions, SweepProgress, run_sweep};
+use swimfsi::sweep::{PointOutcome, Sweep, SweepInterrupted, SweepOptions, SweepProgress, run_sweep};
 
 /// Natural bending frequencies of the case's body, as `swimfsi modes --json`: `medium` ("fluid" or
 /// "vacuum"), `support` ("free-free", or "clamped-head" for a heave case) and `frequencies_hz` (Hz,
@@ -142,6 +145,9 @@ fn curves_into(py: Python<'_>, out: &Bound<'_, PyDict>, curves: &[Curve]) -> PyR
     Ok(())
 }
 
+/// Wall time between two of Python's signal checks during a sweep: Ctrl-C is acted on within about this long.
+const POLL_INTERVAL: Duration = Duration::from_millis(100);
+
 /// Most parallel runs of a sweep: each is a thread of its own.
 const MAX_JOBS: usize = 1024;
 
@@ -161,6 +167,7 @@ impl SweepProgress for SweepLines {
     fn point(&self, done: usize, to_run: usize, id: &str, outcome: &PointOutcome) {
         let what = match outcome {
             PointOutcome::Failed(m) => format!("failed: {m}"),
+            PointOutcome::Interrupted => "stopped with a checkpoint".to_string(),
             _ => "finished".to_string(),
         };
         Python::attach(|py| {
@@ -183,8 +190,9 @@ impl SweepProgress for SweepLines {
 /// (its effective value), `status` ("finished", "failed" or "missing"), then `mean_velocity` (m/s),
 /// `frequency_hz`, `period_s`, `period_over_t1`, `tail_amplitude_m`, `amplitude_ratio`, ...,
 /// `wall_time_s`, `cpu_time_s`; numbers as float64 with NaN where empty.
-/// Ctrl-C is acted on only when the sweep returns (the library's sweep has no stop hook yet); stopping
-/// the process instead keeps every finished point.
+/// KeyboardInterrupt (Ctrl-C, checked every 0.1 s of wall time) starts no more points and stops the
+/// running ones after their step with a checkpoint; it is raised naming `out`, and the same call there
+/// continues the sweep (a temporary directory is then kept).
 #[pyfunction]
 #[pyo3(signature = (base = None, parameters = None, out = None, jobs = None, retry_failed = false, progress = true))]
 pub fn sweep(
@@ -246,14 +254,45 @@ pub fn sweep(
         Some(d) => (d, false),
         None => (temporary_dir()?, true),
     };
+    let stop = Arc::new(AtomicBool::new(false));
     let options = SweepOptions {
         out: dir.clone(),
         jobs,
         shard: None,
         retry_failed,
-        progress: progress.then(|| std::sync::Arc::new(SweepLines) as std::sync::Arc<dyn SweepProgress>),
+        progress: progress.then(|| Arc::new(SweepLines) as Arc<dyn SweepProgress>),
+        stop: Some(Arc::clone(&stop)),
     };
-    let ran = py.detach(|| run_sweep(&sweep, &options));
+    // The sweep runs on a thread of its own while this one, Python's main thread, checks for Ctrl-C.
+    let mut interrupt = None;
+    let ran = py.detach(|| {
+        std::thread::scope(|s| {
+            let sweep = s.spawn(|| run_sweep(&sweep, &options));
+            while !sweep.is_finished() {
+                std::thread::sleep(POLL_INTERVAL);
+                if interrupt.is_none()
+                    && let Err(e) = Python::attach(|py| py.check_signals())
+                {
+                    stop.store(true, Ordering::Relaxed);
+                    interrupt = Some(e);
+                }
+            }
+            sweep.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic))
+        })
+    });
+    if let Some(e) = interrupt {
+        if !e.is_instance_of::<PyKeyboardInterrupt>(py) {
+            return Err(e);
+        }
+        let how = match &ran {
+            Ok(outcomes) => SweepInterrupted::of(&dir, outcomes).map_or_else(
+                || format!("the sweep had finished: its results are in {}", dir.display()),
+                |stopped| format!("{stopped}, in Python swimfsi.sweep(..., out={dir:?})"),
+            ),
+            Err(e) => e.to_string(),
+        };
+        return Err(PyKeyboardInterrupt::new_err(how));
+    }
     let table = ran
         .map_err(|e| PyOSError::new_err(e.to_string()))
         .and_then(|_| read_results(py, &dir.join("results.csv")));

@@ -294,6 +294,41 @@ def test_sweep_returns_the_cli_table_and_resumes(cli, tmp_path):
         swimfsi.sweep(base, {"structure.dampin": damping}, progress=False)
 
 
+def test_ctrl_c_stops_a_sweep_with_checkpoints_and_the_same_call_continues_it(tmp_path):
+    # Two points of 60 s (most of a CPU minute each), interrupted once both have started.
+    base = swimfsi.Case({"numerics.duration": 60.0, "analysis.window_steps": 400})
+    parameters = {"structure.damping": [0.005, 0.01]}
+    out = tmp_path / "sweep"
+
+    def started():
+        return len(list((out / "points").glob("*/case.toml"))) == 2
+
+    def interrupt_once_started():
+        while not started():
+            time.sleep(0.01)
+        time.sleep(0.3)
+        os.kill(os.getpid(), signal.SIGINT)
+
+    watcher = threading.Thread(target=interrupt_once_started, daemon=True)
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        watcher.start()
+        with pytest.raises(KeyboardInterrupt) as stopped:
+            swimfsi.sweep(base, parameters, out=out, jobs=2, progress=False)
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    assert "2 points not finished" in str(stopped.value) and str(out) in str(stopped.value)
+    points = sorted((out / "points").iterdir())
+    assert len(points) == 2
+    for p in points:
+        assert list((p / "checkpoints").glob("step-*.ckpt")), p
+        assert not (p / "summary.json").exists() and not (p / "error.txt").exists()
+    # Each stopped part way; the same call would continue it from there (tests/sweep.rs checks that the
+    # resumed results equal an uninterrupted sweep's to the byte: these points are too long to finish here).
+    steps = [int(next((p / "checkpoints").glob("step-*.ckpt")).stem.split("-")[1]) for p in points]
+    assert all(0 < s < 48000 for s in steps)
+
+
 def test_a_kept_sweep_has_no_time_series_and_resumes_in_its_copy(tmp_path):
     base = swimfsi.Case({"numerics.duration": 0.1, "analysis.window_steps": 40})
     parameters = {"structure.damping": [0.005, 0.01]}

@@ -198,15 +198,21 @@ pub fn main() -> ExitCode {
             quick,
             jobs,
             finished_only,
-        } => crate::reproduce::reproduce(
-            figure,
-            &out,
-            quick,
-            jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())),
-            finished_only,
-            Some(progress::PointProgress::shared()),
-        )
-        .map(|table| print!("{table}")),
+        } => run::stop_on_signals()
+            .and_then(|control| {
+                crate::reproduce::reproduce(
+                    figure,
+                    &out,
+                    quick,
+                    jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())),
+                    finished_only,
+                    &crate::reproduce::Watch {
+                        progress: Some(progress::PointProgress::shared()),
+                        stop: control.stop,
+                    },
+                )
+            })
+            .map(|table| print!("{table}")),
         Command::Run {
             case,
             out,
@@ -255,10 +261,14 @@ pub fn main() -> ExitCode {
         Err(e) => {
             eprintln!("error: {}", error_chain(&e));
             // 130 = 128 + SIGINT, the shell's code for a run stopped by a signal, so scripts can tell an
-            // interrupted (resumable) run from a failed one.
-            match e.downcast_ref::<crate::run::RunError>() {
-                Some(crate::run::RunError::Interrupted { .. }) => ExitCode::from(130),
-                _ => ExitCode::FAILURE,
+            // interrupted (resumable) run or sweep from a failed one.
+            let interrupted = matches!(
+                e.downcast_ref::<crate::run::RunError>(),
+                Some(crate::run::RunError::Interrupted { .. })
+            ) || e.downcast_ref::<crate::sweep::SweepInterrupted>().is_some();
+            match interrupted {
+                true => ExitCode::from(130),
+                false => ExitCode::FAILURE,
             }
         }
     }

@@ -52,7 +52,7 @@ pub fn resume(dir: PathBuf, quiet: bool) -> anyhow::Result<()> {
 
 /// The first SIGINT or SIGTERM raises the stop flag (the run checkpoints after its step and exits); a
 /// second one while the flag is up ends the process at once with the shell's code 130.
-fn stop_on_signals() -> anyhow::Result<RunControl> {
+pub(super) fn stop_on_signals() -> anyhow::Result<RunControl> {
     use signal_hook::consts::{SIGINT, SIGTERM};
     let flag = Arc::new(AtomicBool::new(false));
     for sig in [SIGINT, SIGTERM] {

@@ -1,7 +1,7 @@
 //! `swimfsi sweep SWEEP.toml --out DIR [--jobs N] [--shard I/N]` and `swimfsi sweep --collect DIR`.
 
 use super::progress::PointProgress;
-use crate::sweep::{PointOutcome, Sweep, SweepOptions, collect_points, run_sweep};
+use crate::sweep::{PointOutcome, Sweep, SweepInterrupted, SweepOptions, collect_points, run_sweep};
 use anyhow::{Context, bail};
 use std::path::{Path, PathBuf};
 
@@ -49,11 +49,12 @@ pub fn run(a: Args<'_>) -> anyhow::Result<()> {
         shard,
         retry_failed: a.retry_failed,
         progress: (!a.quiet).then(PointProgress::shared),
+        stop: super::run::stop_on_signals()?.stop,
     };
     let outcomes = run_sweep(&sweep, &options).with_context(|| format!("sweep into {}", out.display()))?;
     let count = |f: fn(&PointOutcome) -> bool| outcomes.iter().filter(|(_, o)| f(o)).count();
     let failed = count(|o| matches!(o, PointOutcome::Failed(_)));
-    let ran = count(|o| *o != PointOutcome::Skipped);
+    let ran = count(|o| matches!(o, PointOutcome::Finished | PointOutcome::Failed(_)));
     println!(
         "{} points: {ran} run now ({} finished, {failed} failed), {} done before; results in {}/results.csv",
         outcomes.len(),
@@ -61,6 +62,9 @@ pub fn run(a: Args<'_>) -> anyhow::Result<()> {
         count(|o| *o == PointOutcome::Skipped),
         out.display()
     );
+    if let Some(stopped) = SweepInterrupted::of(&out, &outcomes) {
+        return Err(stopped.into());
+    }
     for (i, o) in &outcomes {
         if let PointOutcome::Failed(m) = o {
             eprintln!("point {i} failed: {m}");

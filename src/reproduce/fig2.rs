@@ -33,7 +33,7 @@ fn fig2_case(quick: bool) -> anyhow::Result<Case> {
 
 /// Runs (or reuses) the Fig. 2 case into `out/run` and draws its pictures into `out`; returns the text to
 /// show.
-pub fn fig2(out: &Path, quick: bool) -> anyhow::Result<String> {
+pub fn fig2(out: &Path, quick: bool, control: &crate::run::RunControl) -> anyhow::Result<String> {
     let case = fig2_case(quick)?;
     let dir = out.join("run");
     let finished =
@@ -45,7 +45,7 @@ pub fn fig2(out: &Path, quick: bool) -> anyhow::Result<String> {
             dir.display(),
             super::CPU_PER_SIMULATED_SECOND * case.numerics.duration
         );
-        crate::sweep::run_or_resume(&case, &dir).with_context(|| format!("running {}", dir.display()))?;
+        crate::sweep::run_or_resume_with(&case, &dir, control).with_context(|| format!("running {}", dir.display()))?;
     }
     let run = RunData::load(&dir)?;
     let (series, summary) = super::load_run(&dir, f64::INFINITY)?;

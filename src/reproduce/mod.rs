@@ -10,12 +10,32 @@
 use crate::Case;
 use crate::analysis::compare::SampledRun;
 use crate::coupling::fluid_loaded_frequencies;
-use crate::sweep::{Sweep, SweepOptions, SweepProgress, run_sweep};
+use crate::sweep::{Sweep, SweepInterrupted, SweepOptions, SweepProgress, run_sweep};
 use crate::viz::{SweepCurves, Table};
 use anyhow::{Context, bail};
 use std::fmt::Write as _;
 use std::path::Path;
 use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+
+/// What the caller of [`reproduce`] hears of its runs, and how it stops them.
+#[derive(Clone, Default)]
+pub struct Watch {
+    /// Told of each point (the command line's progress bars); None reports nothing.
+    pub progress: Option<Arc<dyn SweepProgress>>,
+    /// When raised (the command line's SIGINT or SIGTERM), no run starts any more and each running one stops
+    /// after its step with a checkpoint, which the same command continues; None: the runs go to their end.
+    pub stop: Option<Arc<AtomicBool>>,
+}
+
+impl Watch {
+    /// The runs' control: the stop flag.
+    fn control(&self) -> crate::run::RunControl {
+        crate::run::RunControl {
+            stop: self.stop.clone(),
+        }
+    }
+}
 
 mod fig2;
 mod sensitivity;
@@ -73,11 +93,11 @@ fn run_preset(
     quick: bool,
     jobs: usize,
     finished_only: bool,
-    progress: Option<Arc<dyn SweepProgress>>,
+    watch: &Watch,
 ) -> anyhow::Result<(Sweep, usize)> {
     let text = preset(figure, quick).expect("swept figures have presets");
     let sweep = Sweep::from_toml_str(text, &format!("{figure:?} preset"), None)?;
-    let failed = run_or_draw(figure, &sweep, out, jobs, finished_only, progress)?;
+    let failed = run_or_draw(figure, &sweep, out, jobs, finished_only, watch)?;
     Ok((sweep, failed))
 }
 
@@ -99,9 +119,9 @@ fn run_or_draw(
     out: &Path,
     jobs: usize,
     finished_only: bool,
-    progress: Option<Arc<dyn SweepProgress>>,
+    watch: &Watch,
 ) -> anyhow::Result<usize> {
-    let announce = ExpectedCost::new(figure, out, sweep, jobs, progress);
+    let announce = ExpectedCost::new(figure, out, sweep, jobs, watch.progress.clone());
     if finished_only {
         let finished = sweep
             .points
@@ -136,8 +156,13 @@ fn run_or_draw(
         shard: None,
         retry_failed: false,
         progress: Some(Arc::new(announce)),
+        stop: watch.stop.clone(),
     };
-    let failed = run_sweep(sweep, &options)?
+    let outcomes = run_sweep(sweep, &options)?;
+    if let Some(stopped) = SweepInterrupted::of(out, &outcomes) {
+        return Err(stopped.into());
+    }
+    let failed = outcomes
         .iter()
         .filter(|(_, o)| matches!(o, crate::sweep::PointOutcome::Failed(_)))
         .count();
@@ -307,7 +332,7 @@ pub fn reproduce(
     quick: bool,
     jobs: usize,
     finished_only: bool,
-    progress: Option<Arc<dyn SweepProgress>>,
+    watch: &Watch,
 ) -> anyhow::Result<String> {
     let swept = preset(figure, quick).is_some() || figure == Figure::Sensitivity;
     if finished_only && !swept {
@@ -322,7 +347,7 @@ pub fn reproduce(
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     match figure {
         Figure::Table1 => table1(out),
-        Figure::Fig2 => fig2::fig2(out, quick),
+        Figure::Fig2 => fig2::fig2(out, quick, &watch.control()),
         Figure::Fig8 => {
             let spec = crate::delay::chart::ChartSpec::default();
             let chart = crate::delay::chart::Chart::compute(&spec)?;
@@ -330,7 +355,7 @@ pub fn reproduce(
             Ok(String::new())
         }
         Figure::Fig4 => {
-            let (sweep, failed) = run_preset(figure, out, quick, jobs, finished_only, progress)?;
+            let (sweep, failed) = run_preset(figure, out, quick, jobs, finished_only, watch)?;
             let table = fig4(&sweep, out)?;
             match failed {
                 0 => Ok(table),
@@ -340,15 +365,15 @@ pub fn reproduce(
                 }
             }
         }
-        Figure::WakeAccuracy => wake_accuracy::wake_accuracy(out, quick, jobs, progress),
+        Figure::WakeAccuracy => wake_accuracy::wake_accuracy(out, quick, jobs, watch),
         Figure::Onset => {
             let args = onset_args(out, quick)?;
             crate::cli::onset::run_claimed(&args, |_| Ok(()))?;
             Ok(String::new())
         }
-        Figure::Sensitivity => sensitivity::sensitivity(out, quick, jobs, finished_only, progress),
+        Figure::Sensitivity => sensitivity::sensitivity(out, quick, jobs, finished_only, watch),
         _ => {
-            let (sweep, failed) = run_preset(figure, out, quick, jobs, finished_only, progress)?;
+            let (sweep, failed) = run_preset(figure, out, quick, jobs, finished_only, watch)?;
             let points = swept::label_points(&sweep, out)?;
             let f1 = Case::default().analysis.first_natural_frequency;
             let (y_column, y_label, x_label, x_scale) = match figure {
@@ -687,7 +712,7 @@ fn fig4(sweep: &Sweep, out: &Path) -> anyhow::Result<String> {
 
 #[cfg(test)]
 mod tests {
-    use super::{Figure, hours_or_minutes, refined_peak, reproduce, swept_title};
+    use super::{Figure, Watch, hours_or_minutes, refined_peak, reproduce, swept_title};
 
     /// `--finished-only` runs nothing: it refuses an item that is not a sweep, and a directory without a
     /// finished point, saying so.
@@ -695,12 +720,12 @@ mod tests {
     fn finished_only_runs_nothing_and_says_why_it_cannot_draw() {
         let out = std::env::temp_dir().join(format!("swimfsi-finished-only-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&out);
-        let e = reproduce(Figure::Fig2, &out, true, 1, true, None)
+        let e = reproduce(Figure::Fig2, &out, true, 1, true, &Watch::default())
             .unwrap_err()
             .to_string();
         assert!(e.contains("--finished-only") && e.contains("not a sweep"), "{e}");
         assert!(!out.exists(), "a refused item wrote {}", out.display());
-        let e = reproduce(Figure::Fig6a, &out, true, 1, true, None)
+        let e = reproduce(Figure::Fig6a, &out, true, 1, true, &Watch::default())
             .unwrap_err()
             .to_string();
         assert!(e.contains("--finished-only") && e.contains("no point"), "{e}");

@@ -5,11 +5,10 @@
 //! V-bar, frequency and mode of every delay under the three resolutions into DIR/sensitivity.csv and .md.
 
 use super::swept::{LabelledPoint, label_points};
-use crate::sweep::{Sweep, SweepProgress};
+use crate::sweep::Sweep;
 use anyhow::Context;
 use std::fmt::Write as _;
 use std::path::Path;
-use std::sync::Arc;
 
 /// The three resolutions: name (the sub-directory), what differs, preset.
 const VARIANTS: [(&str, &str, &str); 3] = [
@@ -53,7 +52,7 @@ pub(super) fn sensitivity(
     quick: bool,
     jobs: usize,
     finished_only: bool,
-    progress: Option<Arc<dyn SweepProgress>>,
+    watch: &super::Watch,
 ) -> anyhow::Result<String> {
     let mut labelled: Vec<(Sweep, Vec<LabelledPoint>)> = Vec::new();
     let mut failed = 0;
@@ -70,7 +69,7 @@ pub(super) fn sensitivity(
             labelled.push((sweep, Vec::new()));
             continue;
         }
-        failed += super::run_or_draw(figure, &sweep, &dir, jobs, finished_only, progress.clone())?;
+        failed += super::run_or_draw(figure, &sweep, &dir, jobs, finished_only, watch)?;
         let points = label_points(&sweep, &dir)?;
         labelled.push((sweep, points));
     }

@@ -10,12 +10,12 @@
 use crate::Case;
 use crate::analysis::compare::{AccuracyCriteria, Criterion, compare_runs};
 use crate::coupling::fluid_loaded_frequencies;
-use crate::sweep::{PointOutcome, SweepProgress, run_or_resume};
+use crate::run::RunError;
+use crate::sweep::{PointOutcome, run_or_resume_with};
 use anyhow::{Context, bail};
 use rayon::prelude::*;
 use std::fmt::Write as _;
 use std::path::Path;
-use std::sync::Arc;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// The preset: the default case with the wake settings of main df711b7 written out.
@@ -58,15 +58,10 @@ fn reference_case() -> anyhow::Result<Case> {
 }
 
 /// `swimfsi reproduce wake-accuracy`; returns the table to show.
-pub(super) fn wake_accuracy(
-    out: &Path,
-    quick: bool,
-    jobs: usize,
-    progress: Option<Arc<dyn SweepProgress>>,
-) -> anyhow::Result<String> {
+pub(super) fn wake_accuracy(out: &Path, quick: bool, jobs: usize, watch: &super::Watch) -> anyhow::Result<String> {
     let reference = reference_case()?;
     let plan = AccuracyPlan::new(&reference, quick);
-    wake_accuracy_with(out, &reference, &Case::default(), &plan, jobs, progress)
+    wake_accuracy_with(out, &reference, &Case::default(), &plan, jobs, watch)
 }
 
 /// The estimated CPU time (s) of the reference case over `duration_s` (s), interpolated in
@@ -104,7 +99,7 @@ fn wake_accuracy_with(
     default: &Case,
     plan: &AccuracyPlan,
     jobs: usize,
-    progress: Option<Arc<dyn SweepProgress>>,
+    watch: &super::Watch,
 ) -> anyhow::Result<String> {
     let with_duration = |case: &Case| {
         let mut case = case.clone();
@@ -150,7 +145,8 @@ fn wake_accuracy_with(
             estimate / 60.0,
         );
     }
-    let progress = progress.as_deref().unwrap_or(&());
+    let progress = watch.progress.as_deref().unwrap_or(&());
+    let control = watch.control();
     progress.start(runs.len(), todo.len());
     let done = AtomicUsize::new(0);
     let pool = rayon::ThreadPoolBuilder::new()
@@ -161,14 +157,18 @@ fn wake_accuracy_with(
         todo.par_iter()
             .with_max_len(1)
             .filter_map(|(name, case)| {
-                let outcome = match run_or_resume(case, &out.join(name)) {
+                let outcome = match run_or_resume_with(case, &out.join(name), &control) {
                     Ok(_) => PointOutcome::Finished,
+                    Err(RunError::Interrupted { .. }) => PointOutcome::Interrupted,
                     Err(e) => PointOutcome::Failed(e.to_string()),
                 };
                 let k = done.fetch_add(1, Ordering::Relaxed) + 1;
                 progress.point(k, todo.len(), name, &outcome);
                 match outcome {
                     PointOutcome::Failed(e) => Some(format!("the {name} run failed: {e}")),
+                    PointOutcome::Interrupted => Some(format!(
+                        "the {name} run was interrupted with a checkpoint; the same command continues it"
+                    )),
                     _ => None,
                 }
             })
@@ -344,7 +344,7 @@ mod tests {
                 ..AccuracyCriteria::default()
             },
         };
-        let table = wake_accuracy_with(&dir, &reference, &other, &plan, 2, None).unwrap();
+        let table = wake_accuracy_with(&dir, &reference, &other, &plan, 2, &super::super::Watch::default()).unwrap();
         let json: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(dir.join("accuracy.json")).unwrap()).unwrap();
         let criteria = json["criteria"].as_array().unwrap();
@@ -375,7 +375,7 @@ mod tests {
                 .unwrap()
         };
         let before = (stamp("reference"), stamp("default"));
-        wake_accuracy_with(&dir, &reference, &other, &plan, 2, None).unwrap();
+        wake_accuracy_with(&dir, &reference, &other, &plan, 2, &super::super::Watch::default()).unwrap();
         let shorter = AccuracyPlan {
             duration_s: 0.5,
             criteria: AccuracyCriteria {
@@ -385,7 +385,7 @@ mod tests {
                 ..AccuracyCriteria::default()
             },
         };
-        wake_accuracy_with(&dir, &reference, &other, &shorter, 1, None).unwrap();
+        wake_accuracy_with(&dir, &reference, &other, &shorter, 1, &super::super::Watch::default()).unwrap();
         assert_eq!((stamp("reference"), stamp("default")), before);
         let json: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(dir.join("accuracy.json")).unwrap()).unwrap();

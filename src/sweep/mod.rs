@@ -33,8 +33,8 @@ use std::path::{Path, PathBuf};
 mod runner;
 
 pub use runner::{
-    Collected, PointOutcome, SweepOptions, SweepProgress, collect, collect_points, is_finished, point_dir,
-    run_or_resume, run_sweep,
+    Collected, PointOutcome, SweepInterrupted, SweepOptions, SweepProgress, collect, collect_points, is_finished,
+    point_dir, run_or_resume, run_or_resume_with, run_sweep,
 };
 
 /// Most points a sweep may have (each is a whole run).

@@ -7,9 +7,9 @@
 use super::{Point, Sweep};
 use crate::Case;
 use crate::io::{self, OutputError};
-use crate::run::{RunControl, RunError, RunOptions, RunSummary, resume_run, run_case};
+use crate::run::{RunControl, RunError, RunOptions, RunSummary, resume_run, run_case_with};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 
 /// How to run a sweep.
@@ -25,6 +25,10 @@ pub struct SweepOptions {
     pub retry_failed: bool,
     /// Told of each finished point (the command line's progress bar); `None` reports nothing.
     pub progress: Option<Arc<dyn SweepProgress>>,
+    /// When raised (a signal, Ctrl-C in Python), no point starts any more and each running one finishes its
+    /// step, writes a checkpoint and stops ([`PointOutcome::Interrupted`]): the next sweep into the directory
+    /// resumes it where it stopped. `None`: the sweep runs to its end.
+    pub stop: Option<Arc<AtomicBool>>,
 }
 
 impl std::fmt::Debug for SweepOptions {
@@ -35,6 +39,7 @@ impl std::fmt::Debug for SweepOptions {
             .field("shard", &self.shard)
             .field("retry_failed", &self.retry_failed)
             .field("progress", &self.progress.is_some())
+            .field("stop", &self.stop)
             .finish()
     }
 }
@@ -61,6 +66,40 @@ pub enum PointOutcome {
     Finished,
     /// Run now and failed with this message.
     Failed(String),
+    /// Not finished because the sweep's stop flag was raised: stopped with a checkpoint if it had started,
+    /// not started otherwise. Status `missing` in results.csv; the next sweep into the directory runs it,
+    /// from its checkpoint.
+    Interrupted,
+}
+
+/// A sweep stopped by its stop flag before every point had finished ([`SweepOptions::stop`]): the running
+/// points stopped with a checkpoint, and the same sweep into the same directory continues them.
+#[derive(Debug, thiserror::Error)]
+#[error(
+    "sweep into {} interrupted: {unfinished} points not finished (those running stopped with a checkpoint), {finished} \
+     finished now; the same command again continues it",
+    dir.display()
+)]
+pub struct SweepInterrupted {
+    /// The sweep directory.
+    pub dir: PathBuf,
+    /// Points run now to their end.
+    pub finished: usize,
+    /// Points left to run ([`PointOutcome::Interrupted`]).
+    pub unfinished: usize,
+}
+
+impl SweepInterrupted {
+    /// The interruption of the sweep into `dir` whose `outcomes` these are, if any point was interrupted.
+    pub fn of(dir: &Path, outcomes: &[(usize, PointOutcome)]) -> Option<SweepInterrupted> {
+        let count = |f: fn(&PointOutcome) -> bool| outcomes.iter().filter(|(_, o)| f(o)).count();
+        let unfinished = count(|o| *o == PointOutcome::Interrupted);
+        (unfinished > 0).then(|| SweepInterrupted {
+            dir: dir.to_path_buf(),
+            finished: count(|o| *o == PointOutcome::Finished),
+            unfinished,
+        })
+    }
 }
 
 /// Summary fields copied into `results.csv` (a text field such as `stop_reason` without quotes).
@@ -119,11 +158,17 @@ pub fn run_sweep(sweep: &Sweep, options: &SweepOptions) -> Result<Vec<(usize, Po
     // Each worker takes the next point of the coarse-to-fine order, so points start in that order.
     let next = AtomicUsize::new(0);
     let outcomes = Mutex::new(Vec::with_capacity(total));
+    let control = RunControl {
+        stop: options.stop.clone(),
+    };
+    let stopped = || options.stop.as_ref().is_some_and(|s| s.load(Ordering::Relaxed));
     pool.scope(|s| {
         for _ in 0..options.jobs.max(1).min(total) {
             s.spawn(|_| {
-                while let Some(p) = todo.get(next.fetch_add(1, Ordering::Relaxed)) {
-                    let outcome = run_point(&options.out, p, &keys);
+                while !stopped()
+                    && let Some(p) = todo.get(next.fetch_add(1, Ordering::Relaxed))
+                {
+                    let outcome = run_point(&options.out, p, &keys, &control);
                     let k = done.fetch_add(1, Ordering::Relaxed) + 1;
                     progress.point(k, total, &p.id, &outcome);
                     outcomes
@@ -138,7 +183,15 @@ pub fn run_sweep(sweep: &Sweep, options: &SweepOptions) -> Result<Vec<(usize, Po
     let mut all: Vec<(usize, PointOutcome)> = outcomes.into_inner().unwrap_or_else(|e| e.into_inner());
     for p in points {
         if !all.iter().any(|(i, _)| *i == p.index) {
-            all.push((p.index, PointOutcome::Skipped));
+            // Not run now: done before, or (when the sweep was stopped) not started.
+            let not_started = todo.iter().any(|t| t.index == p.index);
+            all.push((
+                p.index,
+                match not_started {
+                    true => PointOutcome::Interrupted,
+                    false => PointOutcome::Skipped,
+                },
+            ));
         }
     }
     all.sort_by_key(|(i, _)| *i);
@@ -218,14 +271,16 @@ fn point_meta(p: &Point, keys: &[String]) -> serde_json::Value {
     serde_json::json!({ "index": p.index, "id": p.id, "keys": keys, "values": p.values })
 }
 
-fn run_point(out: &Path, p: &Point, keys: &[String]) -> PointOutcome {
+fn run_point(out: &Path, p: &Point, keys: &[String], control: &RunControl) -> PointOutcome {
     let dir = point_dir(out, p);
     if let Err(e) = io::write_atomic(&dir.join(POINT_FILE), point_meta(p, keys).to_string().as_bytes()) {
         return PointOutcome::Failed(e.to_string());
     }
     let _ = std::fs::remove_file(dir.join("error.txt"));
-    match run_or_resume(&p.case, &dir) {
+    match run_or_resume_with(&p.case, &dir, control) {
         Ok(_) => PointOutcome::Finished,
+        // Not a failure: its checkpoint is resumed by the next sweep (an error.txt would skip it).
+        Err(RunError::Interrupted { .. }) => PointOutcome::Interrupted,
         Err(e) => {
             let msg = e.to_string();
             let _ = io::write_atomic(&dir.join("error.txt"), msg.as_bytes());
@@ -236,8 +291,14 @@ fn run_point(out: &Path, p: &Point, keys: &[String]) -> PointOutcome {
 
 /// Runs `case` into `dir`, replacing an earlier attempt's files, or continues it from its checkpoint when an
 /// earlier run of the same case there was interrupted (not failed); if that checkpoint is refused, it starts
-/// over. Reports no progress.
+/// over. Reports no progress; runs to its end ([`run_or_resume_with`] takes a stop flag).
 pub fn run_or_resume(case: &Case, dir: &Path) -> Result<RunSummary, RunError> {
+    run_or_resume_with(case, dir, &RunControl::default())
+}
+
+/// [`run_or_resume`] under `control`: raising its stop flag stops the run after its step with a checkpoint
+/// ([`RunError::Interrupted`]), which the next call resumes.
+pub fn run_or_resume_with(case: &Case, dir: &Path, control: &RunControl) -> Result<RunSummary, RunError> {
     let options = RunOptions {
         out: dir.to_path_buf(),
         force: true,
@@ -248,8 +309,12 @@ pub fn run_or_resume(case: &Case, dir: &Path) -> Result<RunSummary, RunError> {
         && !dir.join("failure.json").exists()
         && !crate::checkpoint::list(&crate::checkpoint::dir_of(dir)).is_empty();
     match interrupted {
-        true => resume_run(&options, &RunControl::default()).or_else(|_| run_case(case, &options)),
-        false => run_case(case, &options),
+        // Only a refused checkpoint starts over: a resumed segment stopped or failed says so.
+        true => match resume_run(&options, control) {
+            Err(RunError::Resume { .. }) => run_case_with(case, &options, control),
+            resumed => resumed,
+        },
+        false => run_case_with(case, &options, control),
     }
 }
 
