@@ -153,28 +153,37 @@ fn wake_accuracy_with(
         .num_threads(jobs.clamp(1, runs.len()))
         .build()
         .context("building the thread pool")?;
-    let failures: Vec<String> = pool.install(|| {
+    let stopped = || watch.stop.as_ref().is_some_and(|s| s.load(Ordering::Relaxed));
+    let outcomes: Vec<(&str, PointOutcome)> = pool.install(|| {
         todo.par_iter()
             .with_max_len(1)
-            .filter_map(|(name, case)| {
-                let outcome = match run_or_resume_with(case, &out.join(name), &control) {
-                    Ok(_) => PointOutcome::Finished,
-                    Err(RunError::Interrupted { .. }) => PointOutcome::Interrupted,
-                    Err(e) => PointOutcome::Failed(e.to_string()),
+            .map(|(name, case)| {
+                let outcome = match stopped() {
+                    true => PointOutcome::Interrupted,
+                    false => match run_or_resume_with(case, &out.join(name), &control) {
+                        Ok(_) => PointOutcome::Finished,
+                        Err(RunError::Interrupted { .. }) => PointOutcome::Interrupted,
+                        Err(e) => PointOutcome::Failed(e.to_string()),
+                    },
                 };
                 let k = done.fetch_add(1, Ordering::Relaxed) + 1;
                 progress.point(k, todo.len(), name, &outcome);
-                match outcome {
-                    PointOutcome::Failed(e) => Some(format!("the {name} run failed: {e}")),
-                    PointOutcome::Interrupted => Some(format!(
-                        "the {name} run was interrupted with a checkpoint; the same command continues it"
-                    )),
-                    _ => None,
-                }
+                (*name, outcome)
             })
             .collect()
     });
     progress.finish();
+    let indexed: Vec<(usize, PointOutcome)> = outcomes.iter().map(|(_, o)| o.clone()).enumerate().collect();
+    if let Some(stopped) = crate::sweep::SweepInterrupted::of(out, &indexed) {
+        return Err(stopped.into());
+    }
+    let failures: Vec<String> = outcomes
+        .iter()
+        .filter_map(|(name, o)| match o {
+            PointOutcome::Failed(e) => Some(format!("the {name} run failed: {e}")),
+            _ => None,
+        })
+        .collect();
     if !failures.is_empty() {
         bail!("{}", failures.join("\n"));
     }
