@@ -711,7 +711,7 @@ pub struct RunState {
 
 /// The run recorder's state, as plain data ([`crate::state`]): where `timeseries.csv` stood (so a resumed run
 /// can check and continue it), the samples of the last steps the analysis and the stopping rule need
-/// ([`History`], oldest first) and the run's counters.
+/// (the private `History`, oldest first) and the run's counters.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RecorderState {
     /// Bytes of `timeseries.csv` written, the header included.

@@ -214,7 +214,7 @@ fn remove_entry(dir: &Path, name: &str) -> Result<(), OutputError> {
 /// - its marker ([`MARKER`]) names another command or another case (`case`, 16 hex digits), unless
 ///   `force`: then what that command and this one own ([`owned_files`]) is cleared;
 /// - it holds results of this command (a previous run), unless `force`: then they are cleared;
-/// - it has no marker but holds results ([`RESULT_FILES`]: a swimfsi from before the marker wrote it),
+/// - it has no marker but holds results (`RESULT_FILES`: a swimfsi from before the marker wrote it),
 ///   unless `force`: then what this command owns is cleared;
 /// - a file this command writes is there, with no marker and no results beside it: a user's file (say
 ///   the case file itself in `--out .`), never overwritten, not even with `force`.

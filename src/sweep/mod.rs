@@ -23,7 +23,9 @@
 //! ```
 //!
 //! Points are the Cartesian product, the first parameter varying fastest. A point's id is a hash of its
-//! effective case, so a changed case is a new point and an unchanged one is never run twice.
+//! effective case, so a changed case is a new point and an unchanged one is never run twice. A sweep stopped
+//! by its flag ([`SweepOptions::stop`]) leaves each running point with a checkpoint, and the same sweep into
+//! the same directory continues it from there.
 
 use crate::Case;
 use crate::config::{ConfigError, merge_into};

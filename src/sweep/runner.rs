@@ -125,9 +125,9 @@ const RESULT_FIELDS: [&str; 14] = [
 /// each distinct point of the shard ([`Sweep::distinct`]; a duplicate after snapping runs once, under the
 /// first index that names it).
 ///
-/// The directory is claimed first ([`claim_sweep_dir`]); `DIR/sweep.json` then lists this sweep's keys and
-/// resolved points, and `results.csv` holds those points only (a point directory of another sweep is left
-/// out, and counted by [`collect_points`]).
+/// The directory is claimed first (a directory of another command, or a run's, is refused); `DIR/sweep.json`
+/// then lists this sweep's keys and resolved points, and `results.csv` holds those points only (a point
+/// directory of another sweep is left out, and counted by [`collect_points`]).
 pub fn run_sweep(sweep: &Sweep, options: &SweepOptions) -> Result<Vec<(usize, PointOutcome)>, OutputError> {
     claim_sweep_dir(&options.out, sweep)?;
     let points: Vec<&Point> = sweep.coarse_to_fine(match options.shard {
