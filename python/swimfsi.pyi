@@ -132,6 +132,12 @@ def resume(
     """Continues the interrupted run in ``out`` from its newest good checkpoint (``swimfsi run --resume``)
     and returns the whole run; its files equal an uninterrupted run's. ValueError if it cannot resume."""
 
+def load(dir: _Path) -> Result:
+    """The finished run in ``dir`` (of ``swimfsi run``, ``swimfsi.run``, or a point of a sweep:
+    ``DIR/points/<id>``) read back as a Result, as ``run`` returns it: its time series, its summary, its
+    snapshots and its case. ValueError for a directory that is not a finished run, saying what it holds
+    (an interrupted run to resume, a failed one, a kept copy without its time series)."""
+
 def modes(case: Optional[Case] = None, vacuum: bool = False) -> dict[str, Any]:
     """Natural bending frequencies of the case's body, as ``swimfsi modes --json``: ``medium`` ("fluid" or
     "vacuum"), ``support`` ("free-free", or "clamped-head" for a heave case) and ``frequencies_hz`` (Hz,

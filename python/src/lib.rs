@@ -4,7 +4,8 @@
 //! Each function is a thin layer over one library entry point, so Python and the command line compute the
 //! same numbers: [`case`] over [`swimfsi::Case`] (dotted keys through the case's TOML table, validated by
 //! [`swimfsi::Case::from_toml_str`] with the command line's messages), [`run`] over
-//! [`swimfsi::run::run_case_with`] and [`swimfsi::run::resume_run`], [`study`] over the modal analysis,
+//! [`swimfsi::run::run_case_with`] and [`swimfsi::run::resume_run`] (and `load`, a run's files read back),
+//! [`study`] over the modal analysis,
 //! [`swimfsi::delay::Chart`], [`swimfsi::sweep::run_sweep`] and [`swimfsi::io::keep::keep`], [`onset`] over
 //! [`swimfsi::onset::OnsetRequest`]. The GIL is released while Rust computes.
 //! Units are SI throughout, as in the library; the conventions (head at s = 0, signs, the body frame of
@@ -28,7 +29,8 @@ pyo3::create_exception!(
 /// Flexible self-propelled 2D swimmers after Gross, Roux & Argentina (2019), on the swimfsi Rust core.
 ///
 /// Case: a simulation case (the paper's Fig. 2 swimmer by default), set by dotted keys.
-/// run, resume: a whole run, its time series as NumPy arrays and its summary as a dict.
+/// run, resume: a whole run, its time series as NumPy arrays and its summary as a dict; load: a finished
+/// run's directory (the command line's, or a sweep point's) read back the same way.
 /// modes: natural frequencies of the body (Hz). stability: the reduced model's chart (Fig. 8).
 /// onset: the full model's linear stability, which mode grows where along tau/T1, in seconds.
 /// sweep: a resumable parameter study as a dict of NumPy arrays; keep: its results without the time series.
@@ -40,6 +42,7 @@ fn swimfsi_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<run::RunResult>()?;
     m.add_function(wrap_pyfunction!(run::run, m)?)?;
     m.add_function(wrap_pyfunction!(run::resume, m)?)?;
+    m.add_function(wrap_pyfunction!(run::load, m)?)?;
     m.add_function(wrap_pyfunction!(study::modes, m)?)?;
     m.add_function(wrap_pyfunction!(study::stability, m)?)?;
     m.add_function(wrap_pyfunction!(study::sweep, m)?)?;

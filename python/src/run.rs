@@ -374,10 +374,18 @@ fn conclude(
             });
         }
     };
+    let steps = match (&summary, stopped_at_step) {
+        (Some(s), _) => s.steps,
+        (None, Some(step)) => step,
+        (None, None) => 0,
+    };
+    let summary = summary.map(|s| json_to_python(py, &s)).transpose()?;
+    let stopped_at_step = summary.is_none().then_some(stopped_at_step).flatten();
     let result = read_result(
         py,
         dir,
-        summary.as_ref(),
+        summary,
+        steps,
         stopped_at_step,
         (!temporary).then_some(dir),
         case,
@@ -386,11 +394,13 @@ fn conclude(
     result
 }
 
-/// The time series, summary and snapshots of the run in `dir`.
+/// The time series and snapshots of the run in `dir` of `steps` steps, with its summary (summary.json's
+/// dict, None for a run a callback stopped after `stopped_at_step`).
 fn read_result(
     py: Python<'_>,
     dir: &Path,
-    summary: Option<&RunSummary>,
+    summary: Option<Py<PyAny>>,
+    steps: usize,
     stopped_at_step: Option<usize>,
     out: Option<&Path>,
     case: Case,
@@ -412,12 +422,6 @@ fn read_result(
         arrays.push(array);
     }
     timeseries.set_item(TIMESERIES_COLUMNS[8], iterations.bind(py))?;
-    let summary_dict = summary.map(|s| json_to_python(py, s)).transpose()?;
-    let steps = match (summary, stopped_at_step) {
-        (Some(s), _) => s.steps,
-        (None, Some(step)) => step,
-        (None, None) => 0,
-    };
     let mut a = arrays.into_iter();
     let mut next = || a.next().expect("eight columns of numbers");
     Ok(RunResult {
@@ -431,13 +435,51 @@ fn read_result(
         tail_curvature: next(),
         coupling_iterations: iterations,
         timeseries: timeseries.unbind(),
-        summary: summary_dict,
+        summary,
         snapshots: read_snapshots(py, dir)?,
         steps,
-        stopped_at_step: summary.is_none().then_some(stopped_at_step).flatten(),
+        stopped_at_step,
         out: out.map(Path::to_path_buf),
         case: Py::new(py, PyCase::wrap(case))?,
     })
+}
+
+/// The finished run in `dir` (of `swimfsi run`, `swimfsi.run`, or a point of a sweep:
+/// `DIR/points/<id>`) read back as a Result, as `run` returns it: its time series, its summary, its
+/// snapshots and its case. ValueError for a directory that is not a finished run, saying what it holds
+/// (an interrupted run to resume, a failed one, a kept copy without its time series).
+#[pyfunction]
+pub fn load(py: Python<'_>, dir: PathBuf) -> PyResult<RunResult> {
+    let not = |what: String| PyValueError::new_err(format!("{}: {what}", dir.display()));
+    match swimfsi::io::read_marker(&dir) {
+        Some(m) if m.command == "run" => {}
+        Some(m) => return Err(not(format!("holds the output of `swimfsi {}`, not a run", m.command))),
+        None => return Err(not("not a run directory (it has no swimfsi.json marker)".into())),
+    }
+    if !dir.join("summary.json").is_file() {
+        let why = if dir.join("failure.json").is_file() {
+            "the run failed: failure.json says where, timeseries.csv holds its rows up to there".to_string()
+        } else if dir.join("checkpoints").is_dir() {
+            format!("the run has not finished: continue it with swimfsi.resume({dir:?})")
+        } else {
+            "the run has not finished (it has no summary.json)".to_string()
+        };
+        return Err(not(why));
+    }
+    if !dir.join("timeseries.csv").is_file() {
+        return Err(not(
+            "a finished run without its timeseries.csv (a `swimfsi keep` copy leaves it out)".into(),
+        ));
+    }
+    let case = Case::from_file(&dir.join("case.toml")).map_err(|e| not(e.to_string()))?;
+    let text = std::fs::read_to_string(dir.join("summary.json"))
+        .map_err(|e| PyOSError::new_err(format!("cannot read {}: {e}", dir.join("summary.json").display())))?;
+    let summary = py.import("json")?.call_method1("loads", (text,))?;
+    let steps: usize = summary
+        .get_item("steps")
+        .and_then(|s| s.extract())
+        .map_err(|_| not("summary.json has no whole `steps`".into()))?;
+    read_result(py, &dir, Some(summary.unbind()), steps, None, Some(&dir), case)
 }
 
 /// The columns of a run's `timeseries.csv` ([`TIMESERIES_COLUMNS`]), each number parsed exactly.

@@ -144,6 +144,23 @@ def test_a_one_second_run_equals_the_cli_time_series(cli_short_run):
     assert result.case == swimfsi.Case(SHORT)
 
 
+def test_load_reads_the_cli_run_back_as_run_returns_it(cli_short_run, tmp_path):
+    loaded = swimfsi.load(cli_short_run)
+    header, columns = read_csv(cli_short_run / "timeseries.csv")
+    assert list(loaded.timeseries) == header
+    for name, column in zip(header, columns):
+        assert np.array_equal(loaded.timeseries[name], column), name
+    assert np.array_equal(loaded.v_par, columns[3]) and loaded.coupling_iterations.dtype == np.int64
+    assert loaded.summary == json.loads((cli_short_run / "summary.json").read_text())
+    assert loaded.steps == 800 and loaded.stopped_at_step is None and loaded.snapshots is None
+    assert loaded.out == cli_short_run and loaded.case == swimfsi.Case(SHORT)
+    with pytest.raises(ValueError, match="no swimfsi.json marker"):
+        swimfsi.load(tmp_path)
+    swimfsi.keep(cli_short_run, tmp_path / "kept")
+    with pytest.raises(ValueError, match="without its timeseries.csv"):
+        swimfsi.load(tmp_path / "kept")
+
+
 def test_a_callback_that_returns_false_stops_the_run_at_its_step(tmp_path, cli_short_run):
     case = swimfsi.Case(SHORT)
     dt = case["numerics.dt"]
@@ -204,6 +221,8 @@ def test_ctrl_c_stops_the_run_cleanly_with_a_checkpoint(tmp_path):
     step = int(checkpoints[0].stem.split("-")[1])
     assert 200 < step < 48000
     assert not (out / "summary.json").exists()
+    with pytest.raises(ValueError, match="has not finished: continue it with swimfsi.resume"):
+        swimfsi.load(out)
 
 
 def test_an_occupied_directory_is_refused_without_force(tmp_path):
