@@ -209,15 +209,16 @@ def onset(
     each damping eta (s), gain chi (N m^2) and delay tau/T1 (rounded to whole time steps as a run rounds
     it), the rightmost characteristic root of each of the first ``modes`` fluid-loaded bending modes. At
     ``speed`` U > 0 (m/s) also the roots with the wake's share of a body swimming straight at U (a
-    frequency-domain panel model of ``wake_panels`` >= 10 panels); at 0 those equal the others.
+    frequency-domain panel model of ``wake_panels`` panels, 10 to 1000); at 0 those equal the others.
 
-    ``tau_over_t1`` defaults to 0.02, 0.03, ..., 3.0 (ascending, >= 0), ``gain`` and ``damping`` to the
-    case's own. Returns ``frequencies_hz`` (modes,), the model's fluid-loaded frequencies (Hz); ``damping``,
+    ``tau_over_t1`` defaults to 0.02, 0.03, ..., 3.0 (ascending, 0 to 100), ``gain`` (|chi| at most 1000 EI)
+    and ``damping`` (0 to 1 s) to the case's own; at most 1,000,000 (damping, gain, delay) points. Returns
+    ``frequencies_hz`` (modes,), the model's fluid-loaded frequencies (Hz); ``damping``,
     ``gain``, ``tau_over_t1``, ``tau_steps`` (int) and ``tau_s`` (the delay as run, s) along their axes;
     ``growth_rate_per_s`` (Re lambda, 1/s; > 0: the mode grows), ``frequency_hz`` (Im lambda / 2 pi, Hz),
     ``growth_rate_wake_per_s`` and ``frequency_wake_hz``, each of shape (damping, gain, delay, mode), NaN
     where no root was found; ``windows``, the tau/T1 intervals where each mode is unstable or leads (kind
     "unstable", "leading", "unstable_wake", "leading_wake"), a dict of arrays ``eta``, ``chi``, ``kind``,
     ``mode``, ``from_tau_over_t1``, ``to_tau_over_t1``, ``peak_growth_rate_per_s``,
-    ``peak_at_tau_over_t1``; ``speed`` and ``wall_seconds``. ValueError names the bad value and the rule (a
-    heave case is refused)."""
+    ``peak_at_tau_over_t1``; ``speed`` and ``wall_seconds``. ValueError names the argument, the value and the
+    rule (a heave case is refused)."""

@@ -130,6 +130,13 @@ pub struct RunControl {
     pub stop: Option<Arc<AtomicBool>>,
 }
 
+impl RunControl {
+    /// Whether the stop flag is up.
+    pub fn stopped(&self) -> bool {
+        self.stop.as_ref().is_some_and(|f| f.load(Ordering::SeqCst))
+    }
+}
+
 /// What `summary.json` holds.
 #[derive(Debug, Clone, Serialize)]
 pub struct RunSummary {
@@ -420,7 +427,7 @@ fn drive(
                 });
             }
         }
-        let stop = control.stop.as_ref().is_some_and(|f| f.load(Ordering::SeqCst));
+        let stop = control.stopped();
         if step < total && (stop || checkpoints.due(step)) {
             tally.wall_time_s = started.elapsed().as_secs_f64();
             tally.cpu_time_s = cpu_since(cpu_before, cpu_started);

@@ -342,14 +342,14 @@ fn a_signalled_sweep_checkpoints_its_running_points_and_resumes_them() {
         v.sort();
         v
     };
-    // Both runs have started once each has written its case.
+    // Both runs have started once each has written its case; the signal goes at once, 1,600 steps before
+    // either could end (a run checks the flag after each step, its first included).
     let start = Instant::now();
     while point_dirs(&out).iter().filter(|d| d.join("case.toml").exists()).count() < 2 {
         assert!(start.elapsed() < Duration::from_secs(60), "the points did not start");
         assert!(child.try_wait().unwrap().is_none(), "the sweep ended before the signal");
-        std::thread::sleep(Duration::from_millis(10));
+        std::thread::sleep(Duration::from_millis(1));
     }
-    std::thread::sleep(Duration::from_millis(200));
     // SAFETY: kill(2) on the child's pid, a process this test started and has not reaped.
     let rc = unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGTERM) };
     assert_eq!(rc, 0);

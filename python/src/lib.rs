@@ -26,6 +26,14 @@ pyo3::create_exception!(
      directory keeps the partial time series and failure.json."
 );
 
+/// A sequence of numbers (a list, a tuple or a NumPy array) given as the argument `name`.
+pub(crate) fn numbers(name: &str, values: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
+    values
+        .extract::<Vec<f64>>()
+        .or_else(|_| values.call_method0("tolist")?.extract())
+        .map_err(|_| pyo3::exceptions::PyTypeError::new_err(format!("{name}: a sequence of numbers")))
+}
+
 /// Flexible self-propelled 2D swimmers after Gross, Roux & Argentina (2019), on the swimfsi Rust core.
 ///
 /// Case: a simulation case (the paper's Fig. 2 swimmer by default), set by dotted keys.

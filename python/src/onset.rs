@@ -3,34 +3,24 @@
 //! (damping, gain, delay, mode).
 
 use crate::case::PyCase;
+use crate::numbers;
 use numpy::IntoPyArray;
 use numpy::ndarray::Array4;
-use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use swimfsi::Case;
-use swimfsi::onset::request::{DEFAULT_MODES, DEFAULT_TAU_OVER_T1, DEFAULT_WAKE_PANELS};
+use swimfsi::onset::request::{DEFAULT_MODES, DEFAULT_WAKE_PANELS, MAX_WAKE_PANELS, MIN_WAKE_PANELS};
 use swimfsi::onset::{OnsetChart, OnsetError, OnsetRequest, OnsetRow};
-
-/// A sequence of numbers (a list, a tuple or a NumPy array) for the argument `name`.
-fn numbers(name: &str, values: Option<&Bound<'_, PyAny>>) -> PyResult<Option<Vec<f64>>> {
-    values
-        .map(|v| {
-            v.extract::<Vec<f64>>()
-                .or_else(|_| v.call_method0("tolist")?.extract())
-                .map_err(|_| PyTypeError::new_err(format!("{name}: a sequence of numbers")))
-        })
-        .transpose()
-}
 
 /// Linear stability of the straight body under the delayed curvature feedback, as `swimfsi onset`: for
 /// each damping eta (s), gain chi (N m^2) and delay tau/T1 (rounded to whole time steps as a run rounds
 /// it), the rightmost characteristic root of each of the first `modes` fluid-loaded bending modes. At
 /// `speed` U > 0 (m/s) also the roots with the wake's share of a body swimming straight at U (a
-/// frequency-domain panel model of `wake_panels` >= 10 panels); at 0 those equal the others.
+/// frequency-domain panel model of `wake_panels` panels, 10 to 1000); at 0 those equal the others.
 ///
-/// `tau_over_t1` defaults to 0.02, 0.03, ..., 3.0 (ascending, >= 0), `gain` and `damping` to the case's
-/// own. Returns `frequencies_hz` (modes,), the model's fluid-loaded frequencies (Hz); `damping`, `gain`,
+/// `tau_over_t1` defaults to 0.02, 0.03, ..., 3.0 (ascending, 0 to 100), `gain` (|chi| at most 1000 EI)
+/// and `damping` (0 to 1 s) to the case's own; at most 1,000,000 (damping, gain, delay) points. Returns `frequencies_hz` (modes,), the model's fluid-loaded frequencies (Hz); `damping`, `gain`,
 /// `tau_over_t1`, `tau_steps` (int) and `tau_s` (the delay as run, s) along their axes;
 /// `growth_rate_per_s` (Re lambda, 1/s; > 0: the mode grows), `frequency_hz` (Im lambda / 2 pi, Hz),
 /// `growth_rate_wake_per_s` and `frequency_wake_hz`, each of shape (damping, gain, delay, mode), NaN where
@@ -53,25 +43,35 @@ pub fn onset(
     wake_panels: usize,
 ) -> PyResult<Py<PyDict>> {
     let case = case.map_or_else(Case::default, |c| c.inner);
-    let tau_over_t1 = match numbers("tau_over_t1", tau_over_t1)? {
-        Some(t) => t,
-        None => DEFAULT_TAU_OVER_T1.delays().expect("the default grid is valid"),
-    };
+    let defaults = OnsetRequest::of_case_defaults();
     let request = OnsetRequest {
-        tau_over_t1,
-        gain: numbers("gain", gain)?,
-        damping: numbers("damping", damping)?,
+        tau_over_t1: tau_over_t1
+            .map(|v| numbers("tau_over_t1", v))
+            .transpose()?
+            .unwrap_or(defaults.tau_over_t1),
+        gain: gain.map(|v| numbers("gain", v)).transpose()?,
+        damping: damping.map(|v| numbers("damping", v)).transpose()?,
         modes,
         speed,
         wake_panels,
     };
     let start = std::time::Instant::now();
     let (model, _, chart) = py.detach(|| request.chart(&case)).map_err(|e| match e {
+        OnsetError::Parameter {
+            argument, value, rule, ..
+        } if !matches!(argument, "dt" | "first_natural_frequency") => {
+            PyValueError::new_err(format!("{argument} = {value}: allowed: {rule}"))
+        }
+        OnsetError::Modes { available, .. } => PyValueError::new_err(format!(
+            "modes = {modes}: allowed: 1 to {available} (the case's bending modes)"
+        )),
+        OnsetError::WakePanels { .. } => PyValueError::new_err(format!(
+            "wake_panels = {wake_panels}: allowed: {MIN_WAKE_PANELS} to {MAX_WAKE_PANELS} (with a speed above 0)"
+        )),
         OnsetError::Heave
         | OnsetError::Parameter { .. }
         | OnsetError::NoValues { .. }
-        | OnsetError::Modes { .. }
-        | OnsetError::WakePanels { .. } => PyValueError::new_err(e.to_string()),
+        | OnsetError::TooManyPoints { .. } => PyValueError::new_err(e.to_string()),
         other => PyRuntimeError::new_err(other.to_string()),
     })?;
     let wall_seconds = start.elapsed().as_secs_f64();

@@ -451,14 +451,27 @@ fn read_result(
 #[pyfunction]
 pub fn load(py: Python<'_>, dir: PathBuf) -> PyResult<RunResult> {
     let not = |what: String| PyValueError::new_err(format!("{}: {what}", dir.display()));
+    if !dir.is_dir() {
+        return Err(not("no such directory".into()));
+    }
     match swimfsi::io::read_marker(&dir) {
         Some(m) if m.command == "run" => {}
+        Some(m) if m.command == "sweep" => {
+            return Err(not(
+                "a sweep, not a run: load one of its points, DIR/points/<id> (results.csv lists their ids)".into(),
+            ));
+        }
         Some(m) => return Err(not(format!("holds the output of `swimfsi {}`, not a run", m.command))),
-        None => return Err(not("not a run directory (it has no swimfsi.json marker)".into())),
+        None => {
+            return Err(not(
+                "no readable swimfsi.json marker: not a run directory, or one written before swimfsi marked them"
+                    .into(),
+            ));
+        }
     }
     if !dir.join("summary.json").is_file() {
         let why = if dir.join("failure.json").is_file() {
-            "the run failed: failure.json says where, timeseries.csv holds its rows up to there".to_string()
+            "the run failed: its failure.json says where and why".to_string()
         } else if dir.join("checkpoints").is_dir() {
             format!("the run has not finished: continue it with swimfsi.resume({dir:?})")
         } else {
@@ -474,7 +487,10 @@ pub fn load(py: Python<'_>, dir: PathBuf) -> PyResult<RunResult> {
     let case = Case::from_file(&dir.join("case.toml")).map_err(|e| not(e.to_string()))?;
     let text = std::fs::read_to_string(dir.join("summary.json"))
         .map_err(|e| PyOSError::new_err(format!("cannot read {}: {e}", dir.join("summary.json").display())))?;
-    let summary = py.import("json")?.call_method1("loads", (text,))?;
+    let summary = py
+        .import("json")?
+        .call_method1("loads", (text,))
+        .map_err(|e| not(format!("summary.json does not parse: {e}")))?;
     let steps: usize = summary
         .get_item("steps")
         .and_then(|s| s.extract())

@@ -12,7 +12,7 @@ use pyo3::types::PyDict;
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::Duration;
+use std::time::{Duration, Instant};
 use swimfsi::Case;
 use swimfsi::beam::{BeamParams, Support, natural_frequencies_supported};
 use swimfsi::coupling::{case_support, fluid_loaded_frequencies_supported};
@@ -148,6 +148,9 @@ fn curves_into(py: Python<'_>, out: &Bound<'_, PyDict>, curves: &[Curve]) -> PyR
 /// Wall time between two of Python's signal checks during a sweep: Ctrl-C is acted on within about this long.
 const POLL_INTERVAL: Duration = Duration::from_millis(100);
 
+/// Wall time between two looks at whether the sweep has returned.
+const NAP: Duration = Duration::from_millis(2);
+
 /// Most parallel runs of a sweep: each is a thread of its own.
 const MAX_JOBS: usize = 1024;
 
@@ -215,10 +218,7 @@ pub fn sweep(
         let key: String = key
             .extract()
             .map_err(|_| PyTypeError::new_err(format!("parameters: keys are dotted case keys, not {key}")))?;
-        let values: Vec<f64> = values
-            .extract()
-            .or_else(|_| values.call_method0("tolist")?.extract())
-            .map_err(|_| PyTypeError::new_err(format!("parameters[{key:?}]: a sequence of numbers")))?;
+        let values = crate::numbers(&format!("parameters[{key:?}]"), &values)?;
         let mut spec = toml::Table::new();
         spec.insert("key".into(), toml::Value::String(key));
         spec.insert(
@@ -268,13 +268,16 @@ pub fn sweep(
     let ran = py.detach(|| {
         std::thread::scope(|s| {
             let sweep = s.spawn(|| run_sweep(&sweep, &options));
+            // Short naps, so that a sweep with nothing to run returns at once; the signals every POLL_INTERVAL.
+            let mut checked = Instant::now();
             while !sweep.is_finished() {
-                std::thread::sleep(POLL_INTERVAL);
-                if interrupt.is_none()
-                    && let Err(e) = Python::attach(|py| py.check_signals())
-                {
-                    stop.store(true, Ordering::Relaxed);
-                    interrupt = Some(e);
+                std::thread::sleep(NAP);
+                if interrupt.is_none() && checked.elapsed() >= POLL_INTERVAL {
+                    checked = Instant::now();
+                    if let Err(e) = Python::attach(|py| py.check_signals()) {
+                        stop.store(true, Ordering::Relaxed);
+                        interrupt = Some(e);
+                    }
                 }
             }
             sweep.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic))

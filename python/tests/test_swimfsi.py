@@ -154,8 +154,10 @@ def test_load_reads_the_cli_run_back_as_run_returns_it(cli_short_run, tmp_path):
     assert loaded.summary == json.loads((cli_short_run / "summary.json").read_text())
     assert loaded.steps == 800 and loaded.stopped_at_step is None and loaded.snapshots is None
     assert loaded.out == cli_short_run and loaded.case == swimfsi.Case(SHORT)
-    with pytest.raises(ValueError, match="no swimfsi.json marker"):
+    with pytest.raises(ValueError, match="no readable swimfsi.json marker"):
         swimfsi.load(tmp_path)
+    with pytest.raises(ValueError, match="no such directory"):
+        swimfsi.load(tmp_path / "absent")
     swimfsi.keep(cli_short_run, tmp_path / "kept")
     with pytest.raises(ValueError, match="without its timeseries.csv"):
         swimfsi.load(tmp_path / "kept")
@@ -405,15 +407,19 @@ def test_onset_defaults_are_the_clis_and_bad_values_raise(cli, tmp_path):
             assert np.allclose(free["growth_rate_per_s"][i, 0, k], -eta * omega**2 / 2, rtol=1e-9, atol=0)
             damped = omega * np.sqrt(1 - (eta * omega / 2) ** 2) / (2 * np.pi)
             assert np.allclose(free["frequency_hz"][i, 0, k], damped, rtol=1e-9, atol=0)
-    with pytest.raises(ValueError, match=r"damping eta \(s\) = -1 is not allowed"):
+    with pytest.raises(ValueError, match="damping = -1: allowed: finite, 0 to 1"):
         swimfsi.onset(damping=[-1.0])
-    with pytest.raises(ValueError, match="tau/T1 = 0.5 is not allowed \\(strictly ascending\\)"):
+    with pytest.raises(ValueError, match="tau_over_t1 = 0.5: allowed: strictly ascending"):
         swimfsi.onset(tau_over_t1=[1.0, 0.5])
-    with pytest.raises(ValueError, match="99 modes asked for"):
+    with pytest.raises(ValueError, match="modes = 99: allowed: 1 to 19"):
         swimfsi.onset(modes=99)
-    with pytest.raises(ValueError, match="2 wake panels: allowed: at least 10"):
+    with pytest.raises(ValueError, match="wake_panels = 2: allowed: 10 to 1000"):
         swimfsi.onset(speed=0.3, wake_panels=2)
     with pytest.raises(ValueError, match='actuation.kind = "heave"'):
         swimfsi.onset(swimfsi.Case({"actuation.kind": "heave"}))
     with pytest.raises(TypeError, match="gain: a sequence of numbers"):
         swimfsi.onset(gain="7.5")
+    with pytest.raises(ValueError, match="gain = 1000000000: allowed: .chi. <= 1000 EI"):
+        swimfsi.onset(gain=[1e9])
+    with pytest.raises(ValueError, match="1000001 points"):
+        swimfsi.onset(tau_over_t1=np.arange(1_000_001) * 1e-4)

@@ -176,7 +176,8 @@ const SWEEP_FORMAT: &str = r#"Sweep file (TOML):
 
 Points are the Cartesian product, the first parameter fastest; two points that are one case after snapping
 run once. DIR gets points/<id>/ (a run directory per point, the id a hash of its case), sweep.json (the
-resolved points) and results.csv (one row per point). Exit status 1 when a point failed."#;
+resolved points) and results.csv (one row per point). Exit status 1 when a point failed; 130 when a signal
+stopped the sweep (its running points checkpointed: the same command again continues it)."#;
 
 /// Runs the command line and turns any error into a message on stderr and a non-zero exit.
 pub fn main() -> ExitCode {
@@ -198,8 +199,13 @@ pub fn main() -> ExitCode {
             quick,
             jobs,
             finished_only,
-        } => run::stop_on_signals()
-            .and_then(|control| {
+        } => {
+            // Only what runs simulations takes the signals: elsewhere the first Ctrl-C ends the process.
+            let stop = match !finished_only && figure.runs_simulations() {
+                true => run::stop_on_signals().map(|control| control.stop),
+                false => Ok(None),
+            };
+            stop.and_then(|stop| {
                 crate::reproduce::reproduce(
                     figure,
                     &out,
@@ -208,11 +214,12 @@ pub fn main() -> ExitCode {
                     finished_only,
                     &crate::reproduce::Watch {
                         progress: Some(progress::PointProgress::shared()),
-                        stop: control.stop,
+                        stop,
                     },
                 )
             })
-            .map(|table| print!("{table}")),
+            .map(|table| print!("{table}"))
+        }
         Command::Run {
             case,
             out,

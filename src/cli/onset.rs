@@ -3,7 +3,7 @@
 //! [`crate::viz::onset`]. Every option is checked before any work starts.
 
 use crate::Case;
-use crate::onset::request::{DEFAULT_MODES, DEFAULT_WAKE_PANELS, MIN_WAKE_PANELS};
+use crate::onset::request::{DEFAULT_MODES, DEFAULT_WAKE_PANELS, MAX_WAKE_PANELS, MIN_WAKE_PANELS};
 use crate::onset::{OnsetChart, OnsetError, OnsetRequest, TauGrid, delay_steps_of};
 use crate::viz::onset::write_onset;
 use anyhow::bail;
@@ -17,7 +17,7 @@ pub struct Args {
     /// Output directory.
     #[arg(long)]
     pub out: PathBuf,
-    /// Delays tau/T1 as FROM:TO:STEP (inclusive), FROM >= 0, TO > FROM, STEP > 0.
+    /// Delays tau/T1 as FROM:TO:STEP (inclusive), 0 <= FROM < TO <= 100, STEP >= 1e-9.
     #[arg(long, default_value = "0.02:3:0.01", allow_hyphen_values = true)]
     pub tau_over_t1: String,
     /// Feedback gains chi, comma separated (default: the case's actuation.feedback.gain).
@@ -33,7 +33,7 @@ pub struct Args {
     /// linearised wake adds nothing; a swimming state's V-bar asks whether it is stable.
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub speed: f64,
-    /// Panels of the wake's frequency-domain panel model (>= 10; used only with --speed above 0).
+    /// Panels of the wake's frequency-domain panel model (10 to 1000; used only with --speed above 0).
     #[arg(long, default_value_t = DEFAULT_WAKE_PANELS)]
     pub wake_panels: usize,
     /// Overwrite the files of a previous `swimfsi onset` in --out.
@@ -66,7 +66,7 @@ fn parse_range(text: &str) -> anyhow::Result<Vec<f64>> {
         bail!("--tau-over-t1 {text:?}: not three numbers; allowed: {allowed}");
     };
     TauGrid { from, to, step }.delays().map_err(|e| match e {
-        OnsetError::Grid { rule, .. } => anyhow::anyhow!("--tau-over-t1 {text:?}: {rule}; allowed: {allowed}"),
+        OnsetError::Grid { rule, .. } => anyhow::anyhow!("--tau-over-t1 {text:?}: {rule}"),
         other => other.into(),
     })
 }
@@ -99,14 +99,6 @@ pub fn run_claimed(a: &Args, claim: impl FnOnce(&Case) -> Result<(), crate::io::
         speed: a.speed,
         wake_panels: a.wake_panels,
     };
-    if let Some(gain) = &request.gain {
-        check_list("--gain", gain, "finite numbers (N m^2 per unit span)", f64::is_finite)?;
-    }
-    if let Some(damping) = &request.damping {
-        check_list("--damping", damping, "finite numbers >= 0 (s)", |v| {
-            v.is_finite() && v >= 0.0
-        })?;
-    }
     let (spec, model) = request.prepare(&case).map_err(|e| match e {
         OnsetError::Modes { available, .. } => {
             anyhow::anyhow!(
@@ -115,10 +107,19 @@ pub fn run_claimed(a: &Args, claim: impl FnOnce(&Case) -> Result<(), crate::io::
             )
         }
         OnsetError::WakePanels { .. } => anyhow::anyhow!(
-            "--wake-panels {}: allowed: {MIN_WAKE_PANELS} or more (with --speed above 0)",
+            "--wake-panels {}: allowed: {MIN_WAKE_PANELS} to {MAX_WAKE_PANELS} (with --speed above 0)",
             a.wake_panels
         ),
-        refused @ (OnsetError::Heave | OnsetError::Parameter { .. } | OnsetError::NoValues { .. }) => refused.into(),
+        // The case's own dt and F1 are checked with the case; the others are options.
+        OnsetError::Parameter {
+            argument, value, rule, ..
+        } if !matches!(argument, "dt" | "first_natural_frequency") => {
+            anyhow::anyhow!("--{} {value}: allowed: {rule}", argument.replace('_', "-"))
+        }
+        refused @ (OnsetError::Heave
+        | OnsetError::Parameter { .. }
+        | OnsetError::NoValues { .. }
+        | OnsetError::TooManyPoints { .. }) => refused.into(),
         other => anyhow::Error::from(other).context("the linear model of the straight body"),
     })?;
     let (gain, damping) = (&spec.gain, &spec.damping);

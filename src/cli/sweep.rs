@@ -62,13 +62,13 @@ pub fn run(a: Args<'_>) -> anyhow::Result<()> {
         count(|o| *o == PointOutcome::Skipped),
         out.display()
     );
-    if let Some(stopped) = SweepInterrupted::of(&out, &outcomes) {
-        return Err(stopped.into());
-    }
     for (i, o) in &outcomes {
         if let PointOutcome::Failed(m) = o {
             eprintln!("point {i} failed: {m}");
         }
+    }
+    if let Some(stopped) = SweepInterrupted::of(&out, &outcomes) {
+        return Err(stopped.into());
     }
     report_foreign(&out, collect_points(&out).map_or(0, |c| c.foreign));
     // Points that failed before and were not retried count too: the sweep is not complete.

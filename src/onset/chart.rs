@@ -116,10 +116,30 @@ pub fn delay_steps_of(tau_over_t1: f64, f1: f64, dt: f64) -> usize {
     (tau_over_t1 / f1 / dt).round() as usize
 }
 
+/// Largest delay charted (tau/T1): the root search seeds about 1.5 reach tau / pi points per mode and delay
+/// (reach the mode's frequency scale, [`super::roots`]), so its cost grows with the delay; the paper's
+/// figures end at 3.
+pub const MAX_TAU_OVER_T1: f64 = 100.0;
+
+/// Largest Kelvin–Voigt coefficient charted (s), 200 times the paper's 0.005 s: the mode's damping eta
+/// omega^2 widens the root search as the delay does.
+pub const MAX_DAMPING: f64 = 1.0;
+
+/// Most (damping, gain, delay) points of one chart: about 0.2 s of CPU per 300 points at 4 modes, so a
+/// chart at the limit takes some 10 CPU minutes.
+pub const MAX_POINTS: usize = 1_000_000;
+
 impl OnsetSpec {
     /// Checks every value; the error names the first bad one.
     pub fn validate(&self) -> Result<(), OnsetError> {
-        let bad = |what, value, rule| Err(OnsetError::Parameter { what, value, rule });
+        let bad = |argument, what, value, rule: String| {
+            Err(OnsetError::Parameter {
+                argument,
+                what,
+                value,
+                rule,
+            })
+        };
         for (what, values) in [
             ("damping eta (s)", &self.damping),
             ("gain chi", &self.gain),
@@ -129,35 +149,40 @@ impl OnsetSpec {
                 return Err(OnsetError::NoValues { what });
             }
         }
+        let points = self.damping.len() * self.gain.len() * self.tau_over_t1.len();
+        if points > MAX_POINTS {
+            return Err(OnsetError::TooManyPoints { points });
+        }
         for &e in &self.damping {
-            if !(e.is_finite() && e >= 0.0) {
-                return bad("damping eta (s)", e, "finite and >= 0");
+            if !(e.is_finite() && (0.0..=MAX_DAMPING).contains(&e)) {
+                return bad("damping", "damping eta (s)", e, format!("finite, 0 to {MAX_DAMPING}"));
             }
         }
         for &c in &self.gain {
             if !c.is_finite() {
-                return bad("gain chi", c, "finite");
+                return bad("gain", "gain chi (N m^2)", c, "finite".into());
             }
         }
         for (i, &t) in self.tau_over_t1.iter().enumerate() {
-            if !(t.is_finite() && t >= 0.0) {
-                return bad("tau/T1", t, "finite and >= 0");
+            if !(t.is_finite() && (0.0..=MAX_TAU_OVER_T1).contains(&t)) {
+                return bad("tau_over_t1", "tau/T1", t, format!("finite, 0 to {MAX_TAU_OVER_T1}"));
             }
             if i > 0 && t <= self.tau_over_t1[i - 1] {
-                return bad("tau/T1", t, "strictly ascending");
+                return bad("tau_over_t1", "tau/T1", t, "strictly ascending".into());
             }
         }
         if !(self.dt.is_finite() && self.dt > 0.0) {
-            return bad("dt (s)", self.dt, "finite and > 0");
+            return bad("dt", "dt (s)", self.dt, "finite and > 0".into());
         }
         if !(self.speed.is_finite() && self.speed >= 0.0) {
-            return bad("speed (m/s)", self.speed, "finite and >= 0");
+            return bad("speed", "speed (m/s)", self.speed, "finite and >= 0".into());
         }
         if !(self.first_natural_frequency.is_finite() && self.first_natural_frequency > 0.0) {
             return bad(
+                "first_natural_frequency",
                 "first_natural_frequency (Hz)",
                 self.first_natural_frequency,
-                "finite and > 0",
+                "finite and > 0".into(),
             );
         }
         Ok(())
@@ -172,9 +197,10 @@ impl OnsetChart {
         spec.validate()?;
         if wake.is_none() && spec.speed != 0.0 {
             return Err(OnsetError::Parameter {
+                argument: "speed",
                 what: "speed (m/s)",
                 value: spec.speed,
-                rule: "a speed above 0 needs the wake's table",
+                rule: "0 without the wake's table".into(),
             });
         }
         let m = model.modes();

@@ -53,13 +53,21 @@ pub enum OnsetError {
     /// The delay is negative or not finite.
     #[error("onset: delay tau = {tau} s must be finite and >= 0")]
     Delay { tau: f64 },
-    /// A swept parameter is out of range.
-    #[error("onset: {what} = {value} is not allowed ({rule})")]
+    /// A swept parameter is out of range: `argument` names it as the command line and Python do (`damping`,
+    /// `gain`, `tau_over_t1`, `speed`; `dt` and `first_natural_frequency` are the case's), `what` in words.
+    #[error("onset: {what} = {value} is not allowed (allowed: {rule})")]
     Parameter {
+        argument: &'static str,
         what: &'static str,
         value: f64,
-        rule: &'static str,
+        rule: String,
     },
+    /// The grid is too large to chart in one call.
+    #[error(
+        "onset: {points} points (damping x gain x delay) asked for; allowed: at most {}",
+        chart::MAX_POINTS
+    )]
+    TooManyPoints { points: usize },
     /// A list of swept values is empty.
     #[error("onset: no {what} given (allowed: at least one)")]
     NoValues { what: &'static str },
@@ -71,10 +79,11 @@ pub enum OnsetError {
         step: f64,
         rule: String,
     },
-    /// Too few panels for the wake's model.
+    /// Too few or too many panels for the wake's model.
     #[error(
-        "onset: {panels} wake panels: allowed: at least {} (the wake's model, used at a speed above 0)",
-        request::MIN_WAKE_PANELS
+        "onset: {panels} wake panels: allowed: {} to {} (the wake's model, used at a speed above 0)",
+        request::MIN_WAKE_PANELS,
+        request::MAX_WAKE_PANELS
     )]
     WakePanels { panels: usize },
     /// The case is the heave rig.

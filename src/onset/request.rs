@@ -26,6 +26,18 @@ pub const DEFAULT_WAKE_PANELS: usize = 100;
 /// heaving plate at 10 panels, and worse below.
 pub const MIN_WAKE_PANELS: usize = 10;
 
+/// Most panels of the wake's model accepted: its dense system is solved at every tabulated frequency, so
+/// its table costs about M^3 (0.7, 4.2 and 31 CPU s at 100, 200 and 400 panels, measured with
+/// `swimfsi onset --speed 0.3`), some 8 CPU minutes at 1,000.
+pub const MAX_WAKE_PANELS: usize = 1_000;
+
+/// Largest feedback gain accepted, in units of the case's bending stiffness EI: the root search's reach
+/// grows as sqrt(chi / EI), and a gain of 1,000 EI is far beyond any swimming (the paper's are below EI / 3).
+pub const MAX_GAIN_OVER_EI: f64 = 1_000.0;
+
+/// Smallest spacing of a delay grid (tau/T1): the delays are rounded to 1e-12, so finer steps would merge.
+pub const MIN_TAU_STEP: f64 = 1e-9;
+
 /// Most grid delays accepted (the chart's cost is linear in them).
 pub const MAX_DELAYS: usize = 100_000;
 
@@ -47,24 +59,21 @@ impl TauGrid {
     /// [`MAX_DELAYS`] delays.
     pub fn delays(&self) -> Result<Vec<f64>, OnsetError> {
         let TauGrid { from, to, step } = *self;
+        let refuse = |rule: String| Err(OnsetError::Grid { from, to, step, rule });
         if !(from.is_finite() && to.is_finite() && step.is_finite() && from >= 0.0 && to > from && step > 0.0) {
-            return Err(OnsetError::Grid {
-                from,
-                to,
-                step,
-                rule: "0 <= FROM < TO and STEP > 0, all finite".into(),
-            });
+            return refuse("allowed: 0 <= FROM < TO and STEP > 0, all finite".into());
         }
-        let count = ((to - from) / step + 1e-9).floor() as usize + 1;
-        if count > MAX_DELAYS {
-            return Err(OnsetError::Grid {
-                from,
-                to,
-                step,
-                rule: format!("{count} delays, at most {MAX_DELAYS} allowed"),
-            });
+        // Counted in floating point: a huge count must be refused, not wrapped by the cast.
+        let count = ((to - from) / step + 1e-9).floor() + 1.0;
+        if count > MAX_DELAYS as f64 {
+            return refuse(format!("{count:.0} delays; allowed: at most {MAX_DELAYS}"));
         }
-        Ok((0..count)
+        if step < MIN_TAU_STEP {
+            return refuse(format!(
+                "allowed: STEP >= {MIN_TAU_STEP:e} (delays are rounded to 1e-12)"
+            ));
+        }
+        Ok((0..count as usize)
             .map(|k| ((from + k as f64 * step) * 1e12).round() / 1e12)
             .collect())
     }
@@ -75,7 +84,8 @@ impl TauGrid {
 pub struct OnsetRequest {
     /// Delays tau/T1 (dimensionless, >= 0, strictly ascending).
     pub tau_over_t1: Vec<f64>,
-    /// Feedback gains chi (N m^2 per unit span); None: the case's `actuation.feedback.gain`.
+    /// Feedback gains chi (N m^2 per unit span, |chi| <= [`MAX_GAIN_OVER_EI`] EI); None: the case's
+    /// `actuation.feedback.gain`.
     pub gain: Option<Vec<f64>>,
     /// Kelvin–Voigt coefficients eta (s, >= 0); None: the case's `structure.damping`.
     pub damping: Option<Vec<f64>>,
@@ -83,7 +93,7 @@ pub struct OnsetRequest {
     pub modes: usize,
     /// Swimming speed U of the wake's share (m/s, >= 0; 0: the onset at rest, where the share is zero).
     pub speed: f64,
-    /// Panels of the wake's model (>= [`MIN_WAKE_PANELS`]); used only at a speed above 0.
+    /// Panels of the wake's model ([`MIN_WAKE_PANELS`] to [`MAX_WAKE_PANELS`]); used only at a speed above 0.
     pub wake_panels: usize,
 }
 
@@ -117,7 +127,18 @@ impl OnsetRequest {
             speed: self.speed,
         };
         spec.validate()?;
-        if self.speed > 0.0 && self.wake_panels < MIN_WAKE_PANELS {
+        let max_gain = MAX_GAIN_OVER_EI * case.structure.bending_stiffness;
+        if let Some(&chi) = spec.gain.iter().find(|c| c.abs() > max_gain) {
+            return Err(OnsetError::Parameter {
+                argument: "gain",
+                what: "gain chi (N m^2)",
+                value: chi,
+                rule: format!(
+                    "|chi| <= {MAX_GAIN_OVER_EI} EI = {max_gain} N m^2 (EI the case's structure.bending_stiffness)"
+                ),
+            });
+        }
+        if self.speed > 0.0 && !(MIN_WAKE_PANELS..=MAX_WAKE_PANELS).contains(&self.wake_panels) {
             return Err(OnsetError::WakePanels {
                 panels: self.wake_panels,
             });
@@ -164,7 +185,7 @@ mod tests {
     }
 
     #[test]
-    fn bad_requests_are_refused_before_the_model_is_built() {
+    fn bad_requests_are_refused_with_their_value_and_rule() {
         let case = Case::default();
         let ok = OnsetRequest {
             tau_over_t1: vec![0.5, 1.0],
@@ -206,7 +227,48 @@ mod tests {
             },
             &case,
         );
-        assert!(e.contains("3 wake panels") && e.contains("at least 10"), "{e}");
+        assert!(e.contains("3 wake panels") && e.contains("10 to 1000"), "{e}");
+        let e = refused(
+            OnsetRequest {
+                speed: 0.3,
+                wake_panels: 1_000_000,
+                ..ok.clone()
+            },
+            &case,
+        );
+        assert!(e.contains("1000000 wake panels"), "{e}");
+        let e = refused(
+            OnsetRequest {
+                gain: Some(vec![7.5, -1e9]),
+                ..ok.clone()
+            },
+            &case,
+        );
+        assert!(e.contains("-1000000000") && e.contains("30000 N m^2"), "{e}");
+        let e = refused(
+            OnsetRequest {
+                tau_over_t1: vec![0.5, 1e7],
+                ..ok.clone()
+            },
+            &case,
+        );
+        assert!(e.contains("10000000") && e.contains("0 to 100"), "{e}");
+        let e = refused(
+            OnsetRequest {
+                damping: Some(vec![1e6]),
+                ..ok.clone()
+            },
+            &case,
+        );
+        assert!(e.contains("0 to 1"), "{e}");
+        let e = refused(
+            OnsetRequest {
+                tau_over_t1: (0..1_000_001).map(|k| k as f64 * 1e-4).collect(),
+                ..ok.clone()
+            },
+            &case,
+        );
+        assert!(e.contains("1000001 points"), "{e}");
         // At rest the wake's model is not used, so its panels do not matter.
         assert!(
             OnsetRequest {

@@ -70,6 +70,14 @@ pub enum Figure {
     WakeAccuracy,
 }
 
+impl Figure {
+    /// Whether reproducing it runs simulations (the others compute in seconds, so a stop flag has nothing to
+    /// stop there).
+    pub fn runs_simulations(self) -> bool {
+        !matches!(self, Figure::Table1 | Figure::Fig8 | Figure::Onset)
+    }
+}
+
 /// The embedded sweep preset of a figure.
 fn preset(figure: Figure, quick: bool) -> Option<&'static str> {
     Some(match (figure, quick) {

@@ -153,12 +153,11 @@ fn wake_accuracy_with(
         .num_threads(jobs.clamp(1, runs.len()))
         .build()
         .context("building the thread pool")?;
-    let stopped = || watch.stop.as_ref().is_some_and(|s| s.load(Ordering::Relaxed));
     let outcomes: Vec<(&str, PointOutcome)> = pool.install(|| {
         todo.par_iter()
             .with_max_len(1)
             .map(|(name, case)| {
-                let outcome = match stopped() {
+                let outcome = match control.stopped() {
                     true => PointOutcome::Interrupted,
                     false => match run_or_resume_with(case, &out.join(name), &control) {
                         Ok(_) => PointOutcome::Finished,
@@ -173,10 +172,6 @@ fn wake_accuracy_with(
             .collect()
     });
     progress.finish();
-    let indexed: Vec<(usize, PointOutcome)> = outcomes.iter().map(|(_, o)| o.clone()).enumerate().collect();
-    if let Some(stopped) = crate::sweep::SweepInterrupted::of(out, &indexed) {
-        return Err(stopped.into());
-    }
     let failures: Vec<String> = outcomes
         .iter()
         .filter_map(|(name, o)| match o {
@@ -184,6 +179,13 @@ fn wake_accuracy_with(
             _ => None,
         })
         .collect();
+    let indexed: Vec<(usize, PointOutcome)> = outcomes.iter().map(|(_, o)| o.clone()).enumerate().collect();
+    if let Some(stopped) = crate::sweep::SweepInterrupted::of(out, &indexed) {
+        for f in &failures {
+            eprintln!("{f}");
+        }
+        return Err(stopped.into());
+    }
     if !failures.is_empty() {
         bail!("{}", failures.join("\n"));
     }

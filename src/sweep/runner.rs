@@ -27,7 +27,8 @@ pub struct SweepOptions {
     pub progress: Option<Arc<dyn SweepProgress>>,
     /// When raised (a signal, Ctrl-C in Python), no point starts any more and each running one finishes its
     /// step, writes a checkpoint and stops ([`PointOutcome::Interrupted`]): the next sweep into the directory
-    /// resumes it where it stopped. `None`: the sweep runs to its end.
+    /// resumes it where it stopped (a case that writes snapshots starts over: they cannot be resumed yet).
+    /// `None`: the sweep runs to its end.
     pub stop: Option<Arc<AtomicBool>>,
 }
 
@@ -68,23 +69,20 @@ pub enum PointOutcome {
     Failed(String),
     /// Not finished because the sweep's stop flag was raised: stopped with a checkpoint if it had started,
     /// not started otherwise. Status `missing` in results.csv; the next sweep into the directory runs it,
-    /// from its checkpoint.
+    /// from its checkpoint (from the start for a case that writes snapshots).
     Interrupted,
 }
 
 /// A sweep stopped by its stop flag before every point had finished ([`SweepOptions::stop`]): the running
 /// points stopped with a checkpoint, and the same sweep into the same directory continues them.
-#[derive(Debug, thiserror::Error)]
-#[error(
-    "sweep into {} interrupted: {unfinished} points not finished (those running stopped with a checkpoint), {finished} \
-     finished now; the same command again continues it",
-    dir.display()
-)]
+#[derive(Debug)]
 pub struct SweepInterrupted {
     /// The sweep directory.
     pub dir: PathBuf,
     /// Points run now to their end.
     pub finished: usize,
+    /// Points run now that failed (the next sweep skips them unless told to retry failed points).
+    pub failed: usize,
     /// Points left to run ([`PointOutcome::Interrupted`]).
     pub unfinished: usize,
 }
@@ -97,10 +95,34 @@ impl SweepInterrupted {
         (unfinished > 0).then(|| SweepInterrupted {
             dir: dir.to_path_buf(),
             finished: count(|o| *o == PointOutcome::Finished),
+            failed: count(|o| matches!(o, PointOutcome::Failed(_))),
             unfinished,
         })
     }
 }
+
+impl std::fmt::Display for SweepInterrupted {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let points = |n: usize| format!("{n} point{}", if n == 1 { "" } else { "s" });
+        write!(
+            f,
+            "sweep into {} interrupted: {} not finished (those running stopped with a checkpoint), {} finished now",
+            self.dir.display(),
+            points(self.unfinished),
+            self.finished
+        )?;
+        if self.failed > 0 {
+            write!(
+                f,
+                ", {} failed (run again only when retrying failed points)",
+                self.failed
+            )?;
+        }
+        write!(f, "; the same command again continues it")
+    }
+}
+
+impl std::error::Error for SweepInterrupted {}
 
 /// Summary fields copied into `results.csv` (a text field such as `stop_reason` without quotes).
 const RESULT_FIELDS: [&str; 14] = [
@@ -161,11 +183,10 @@ pub fn run_sweep(sweep: &Sweep, options: &SweepOptions) -> Result<Vec<(usize, Po
     let control = RunControl {
         stop: options.stop.clone(),
     };
-    let stopped = || options.stop.as_ref().is_some_and(|s| s.load(Ordering::Relaxed));
     pool.scope(|s| {
         for _ in 0..options.jobs.max(1).min(total) {
             s.spawn(|_| {
-                while !stopped()
+                while !control.stopped()
                     && let Some(p) = todo.get(next.fetch_add(1, Ordering::Relaxed))
                 {
                     let outcome = run_point(&options.out, p, &keys, &control);
