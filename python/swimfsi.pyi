@@ -189,6 +189,14 @@ def sweep(
     running ones after their step with a checkpoint; it is raised naming ``out``, and the same call there
     continues the sweep (a temporary directory is then kept)."""
 
+def results(dir: _Path) -> dict[str, Any]:
+    """The tables of the sweep in ``dir`` (of ``swimfsi sweep``, ``swimfsi.sweep`` or a swept figure of
+    ``swimfsi reproduce``), as ``sweep`` returns them: results.csv as a dict of arrays (one entry per point,
+    ``status`` "finished", "failed" or "missing"), and under ``labels``, when the directory has one,
+    labels.csv (one entry per finished point: ``mode``, the bending mode it swims in, ``swims``,
+    ``quasi_steady``, ``window_rise``, ``takeover_s``, ...). ValueError for a directory that is not a
+    sweep's."""
+
 def keep(dir: _Path, dest: _Path) -> dict[str, int]:
     """Copies the result directory ``dir`` (a run's or a sweep's) into ``dest`` without its time series,
     checkpoints and snapshots, as ``swimfsi keep DIR DEST``: the points' cases, summaries and labels, the

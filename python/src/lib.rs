@@ -41,7 +41,8 @@ pub(crate) fn numbers(name: &str, values: &Bound<'_, PyAny>) -> PyResult<Vec<f64
 /// run's directory (the command line's, or a sweep point's) read back the same way.
 /// modes: natural frequencies of the body (Hz). stability: the reduced model's chart (Fig. 8).
 /// onset: the full model's linear stability, which mode grows where along tau/T1, in seconds.
-/// sweep: a resumable parameter study as a dict of NumPy arrays; keep: its results without the time series.
+/// sweep: a resumable parameter study as a dict of NumPy arrays; results: a sweep directory's tables read
+/// back; keep: its results without the time series.
 /// Units are SI.
 #[pymodule]
 #[pyo3(name = "swimfsi")]
@@ -55,6 +56,7 @@ fn swimfsi_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(study::stability, m)?)?;
     m.add_function(wrap_pyfunction!(study::sweep, m)?)?;
     m.add_function(wrap_pyfunction!(study::keep, m)?)?;
+    m.add_function(wrap_pyfunction!(study::results, m)?)?;
     m.add_function(wrap_pyfunction!(onset::onset, m)?)?;
     m.add("SimulationError", m.py().get_type::<SimulationError>())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;

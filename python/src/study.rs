@@ -305,8 +305,9 @@ pub fn sweep(
     table
 }
 
-/// `results.csv` as a dict of NumPy arrays, one per column: numbers as float64 (NaN where empty; `index`
-/// and `steps` as int64 when complete), `true`/`false` columns as bool when complete, others as str.
+/// A CSV table of a sweep (`results.csv`, `labels.csv`) as a dict of NumPy arrays, one per column: numbers as
+/// float64 (NaN where empty; `index`, `steps` and `mode` as int64 when complete), `true`/`false` columns as
+/// bool when complete, others as str.
 fn read_results(py: Python<'_>, path: &std::path::Path) -> PyResult<Py<PyDict>> {
     let text = std::fs::read_to_string(path)
         .map_err(|e| PyOSError::new_err(format!("cannot read {}: {e}", path.display())))?;
@@ -328,7 +329,7 @@ fn read_results(py: Python<'_>, path: &std::path::Path) -> PyResult<Py<PyDict>> 
             .collect();
         let bools: Option<Vec<bool>> = column.iter().map(|c| c.parse().ok()).collect();
         let array = match (numbers, bools) {
-            (Some(x), _) if complete && matches!(*name, "index" | "steps") => x
+            (Some(x), _) if complete && matches!(*name, "index" | "steps" | "mode") => x
                 .into_iter()
                 .map(|v| v as i64)
                 .collect::<Vec<_>>()
@@ -341,6 +342,40 @@ fn read_results(py: Python<'_>, path: &std::path::Path) -> PyResult<Py<PyDict>> 
         out.set_item(*name, array)?;
     }
     Ok(out.unbind())
+}
+
+/// The tables of the sweep in `dir` (of `swimfsi sweep`, `swimfsi.sweep` or a swept figure of `swimfsi
+/// reproduce`), as `sweep` returns them: results.csv as a dict of arrays (one entry per point, `status`
+/// "finished", "failed" or "missing"), and under `labels`, when the directory has one, labels.csv (one entry
+/// per finished point: `mode`, the bending mode it swims in, `swims`, `quasi_steady`, `window_rise`,
+/// `takeover_s`, ...; docs/reproduction.md). ValueError for a directory that is not a sweep's.
+#[pyfunction]
+pub fn results(py: Python<'_>, dir: PathBuf) -> PyResult<Py<PyDict>> {
+    // Sweeps committed before the marker have none: the table itself is what is needed.
+    if let Some(m) = swimfsi::io::read_marker(&dir).filter(|m| m.command != "sweep") {
+        return Err(PyValueError::new_err(format!(
+            "{}: holds the output of `swimfsi {}`, not a sweep{}",
+            dir.display(),
+            m.command,
+            if m.command == "run" {
+                " (swimfsi.load reads a run)"
+            } else {
+                ""
+            }
+        )));
+    }
+    if !dir.join("results.csv").is_file() {
+        return Err(PyValueError::new_err(format!(
+            "{}: not a sweep directory (it has no results.csv)",
+            dir.display()
+        )));
+    }
+    let table = read_results(py, &dir.join("results.csv"))?;
+    let labels = dir.join("labels.csv");
+    if labels.is_file() {
+        table.bind(py).set_item("labels", read_results(py, &labels)?)?;
+    }
+    Ok(table)
 }
 
 /// Copies the result directory `dir` (a run's or a sweep's) into `dest` without its time series,

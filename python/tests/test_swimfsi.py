@@ -350,6 +350,28 @@ def test_ctrl_c_stops_a_sweep_with_checkpoints_and_the_same_call_continues_it(tm
     assert all(0 < s < 48000 for s in steps)
 
 
+def test_results_reads_a_reproduced_figure_and_a_sweep_back(tmp_path):
+    fig = REPO / "results" / "fig6a"
+    table = swimfsi.results(fig)
+    rows = (fig / "results.csv").read_text().splitlines()
+    header = rows[0].split(",")
+    assert list(k for k in table if k != "labels") == header
+    assert len(table["id"]) == len(rows) - 1 == 180
+    column = [line.split(",")[header.index("mean_velocity")] for line in rows[1:]]
+    assert list(table["mean_velocity"]) == [float(v) for v in column]
+    labels = table["labels"]
+    label_rows = (fig / "labels.csv").read_text().splitlines()
+    assert len(labels["id"]) == len(label_rows) - 1 and labels["mode"].dtype == np.int64
+    assert set(labels["mode"]) <= {1, 2, 3} and labels["swims"].dtype == bool
+    base = swimfsi.Case({"numerics.duration": 0.1, "analysis.window_steps": 40})
+    ran = swimfsi.sweep(base, {"structure.damping": [0.005, 0.01]}, out=tmp_path / "s", progress=False)
+    again = swimfsi.results(tmp_path / "s")
+    assert list(again) == list(ran) and "labels" not in again
+    assert all(np.array_equal(again[k], ran[k], equal_nan=True) for k in ran if again[k].dtype.kind == "f")
+    with pytest.raises(ValueError, match=r"not a sweep \(swimfsi.load reads a run\)"):
+        swimfsi.results(next((tmp_path / "s" / "points").iterdir()))
+
+
 def test_a_kept_sweep_has_no_time_series_and_resumes_in_its_copy(tmp_path):
     base = swimfsi.Case({"numerics.duration": 0.1, "analysis.window_steps": 40})
     parameters = {"structure.damping": [0.005, 0.01]}
