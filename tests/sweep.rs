@@ -370,8 +370,20 @@ fn a_signalled_sweep_checkpoints_its_running_points_and_resumes_them() {
     }
     let table = std::fs::read_to_string(out.join("results.csv")).unwrap();
     assert_eq!(table.matches(",missing,").count(), 2, "{table}");
+    let status = |out: &Path| {
+        let o = Command::new(EXE).arg("status").arg(out).output().unwrap();
+        assert!(o.status.success());
+        String::from_utf8(o.stdout).unwrap()
+    };
+    let stopped = status(&out);
+    assert!(
+        stopped.contains("2 points: 0 finished, 0 failed, 2 started, 0 not started"),
+        "{stopped}"
+    );
+    assert_eq!(stopped.matches("checkpoint at step").count(), 2, "{stopped}");
 
     sweep(&file, &out, &[]);
+    assert!(status(&out).contains("2 points: 2 finished"));
     sweep(&file, &dir.join("uninterrupted"), &[]);
     assert_eq!(results(&out), results(&dir.join("uninterrupted")));
     assert_eq!(timeseries(&out), timeseries(&dir.join("uninterrupted")));

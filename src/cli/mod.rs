@@ -136,6 +136,16 @@ enum Command {
     },
     /// Animated GIF of the swimmer and its wake from a run's snapshots.
     Animate(animate::Args),
+    /// Where a sweep (or a swept figure, or a run) stands: finished, failed, started points with how far their
+    /// checkpoints reach, and what the rest would cost at the finished points' mean CPU time. Reads only,
+    /// so it can watch a running sweep.
+    Status {
+        /// The --out directory of a sweep, a swept figure or a run.
+        dir: PathBuf,
+        /// Cores the rest would run on, for the wall-time estimate (default: this machine's).
+        #[arg(long)]
+        jobs: Option<usize>,
+    },
     /// Copy a result directory (a run's, a sweep's, a swept figure's) without its time series, checkpoints
     /// and snapshots: what a sweep needs to be drawn again and continued elsewhere (the way `results/` keeps
     /// the paper's sweeps). DEST must be new, empty, or an earlier copy of the same result.
@@ -250,6 +260,7 @@ pub fn main() -> ExitCode {
         Command::Fluid { case, out, force } => fluid::run(&case, &out, force),
         Command::Plot { dir, out } => plot::run(&dir, out),
         Command::Animate(a) => animate::run(&a),
+        Command::Status { dir, jobs } => status(&dir, jobs),
         Command::Keep { dir, dest } => crate::io::keep::keep(&dir, &dest)
             .map(|k| {
                 println!(
@@ -279,6 +290,40 @@ pub fn main() -> ExitCode {
             }
         }
     }
+}
+
+/// `swimfsi status DIR`: the sweep's report, or one line for a run directory.
+fn status(dir: &std::path::Path, jobs: Option<usize>) -> anyhow::Result<()> {
+    use crate::sweep::status::{PointState, SweepStatus};
+    if crate::io::read_marker(dir).is_some_and(|m| m.command == "run") {
+        let what = match PointState::of(dir) {
+            PointState::Finished { cpu_time_s } => format!("finished ({cpu_time_s:.0} s of CPU; summary.json)"),
+            PointState::Failed => "failed (error.txt)".to_string(),
+            PointState::Started {
+                checkpoint_step: Some(step),
+                total_steps,
+            } => format!(
+                "not finished: checkpoint at step {step}{}; if it is not running, `swimfsi run --resume {}` \
+                 continues it",
+                total_steps.map_or(String::new(), |t| format!(" of at most {t}")),
+                dir.display()
+            ),
+            PointState::Started { .. } => "not finished, no checkpoint yet".to_string(),
+            PointState::NotStarted => "holds no case.toml: not a run".to_string(),
+        };
+        let what = match dir.join("failure.json").is_file() {
+            true => "failed (failure.json says where and why)".to_string(),
+            false => what,
+        };
+        println!("{}: a run, {what}", dir.display());
+        return Ok(());
+    }
+    let cores = jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    if cores == 0 {
+        anyhow::bail!("--jobs 0: must be at least 1");
+    }
+    print!("{}", SweepStatus::of(dir)?.report(dir, cores));
+    Ok(())
 }
 
 /// The error and its causes joined by ": ", each cause left out when the message before it already says it

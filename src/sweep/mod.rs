@@ -33,6 +33,7 @@ use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
 mod runner;
+pub mod status;
 
 pub use runner::{
     Collected, PointOutcome, SweepInterrupted, SweepOptions, SweepProgress, collect, collect_points, is_finished,

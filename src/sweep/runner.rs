@@ -355,10 +355,17 @@ pub struct Collected {
     pub foreign: usize,
 }
 
-/// Rebuilds `DIR/results.csv`, one row per resolved point of the sweep `DIR/sweep.json` lists (status
-/// `finished`, `failed` or `missing`), from the point directories under `DIR/points`; in a directory from
-/// before `sweep.json`, one row per point directory.
-pub fn collect_points(out: &Path) -> Result<Collected, OutputError> {
+/// The points a sweep directory lists: its keys, each point's (index, id, values) by index, and the point
+/// directories that are not the sweep's.
+pub(super) struct Listed {
+    pub keys: Vec<String>,
+    pub points: Vec<(u64, String, Vec<f64>)>,
+    pub foreign: usize,
+}
+
+/// The points of the sweep in `out`: those `DIR/sweep.json` lists, or in a directory from before
+/// `sweep.json`, one per point directory. Refuses a directory without `points/`, saying what it is.
+pub(super) fn listed_points(out: &Path) -> Result<Listed, OutputError> {
     let points = out.join("points");
     if !points.is_dir() {
         let holds = if out.join("timeseries.csv").exists() || out.join("summary.json").exists() {
@@ -370,7 +377,7 @@ pub fn collect_points(out: &Path) -> Result<Collected, OutputError> {
         };
         return Err(OutputError::Inconsistent {
             path: out.to_path_buf(),
-            what: format!("not a sweep directory ({holds}); --collect takes the --out directory of a sweep"),
+            what: format!("not a sweep directory ({holds}); give the --out directory of a sweep"),
         });
     }
     // (index, id, values) of every point to list.
@@ -427,6 +434,23 @@ pub fn collect_points(out: &Path) -> Result<Collected, OutputError> {
         }
     }
     listed.sort_by_key(|r| r.0);
+    Ok(Listed {
+        keys,
+        points: listed,
+        foreign,
+    })
+}
+
+/// Rebuilds `DIR/results.csv`, one row per resolved point of the sweep `DIR/sweep.json` lists (status
+/// `finished`, `failed` or `missing`), from the point directories under `DIR/points`; in a directory from
+/// before `sweep.json`, one row per point directory.
+pub fn collect_points(out: &Path) -> Result<Collected, OutputError> {
+    let Listed {
+        keys,
+        points: listed,
+        foreign,
+    } = listed_points(out)?;
+    let points = out.join("points");
     let mut text = String::from("index,id,");
     for k in &keys {
         text.push_str(k);
