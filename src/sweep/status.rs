@@ -36,7 +36,7 @@ pub struct SweepStatus {
 }
 
 impl SweepStatus {
-    /// The status of the sweep in `dir` ([`listed_points`] refuses a directory that is not a sweep's).
+    /// The status of the sweep in `dir` (a directory that is not a sweep's is refused, saying what it is).
     pub fn of(dir: &Path) -> Result<SweepStatus, OutputError> {
         let Listed { points, foreign, .. } = listed_points(dir)?;
         let points = points

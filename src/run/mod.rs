@@ -4,12 +4,13 @@
 //!
 //! ## When a run ends
 //!
-//! By `numerics.stop` ([`StopRule`]): at `numerics.duration`, or, with `"quasi-steady"`, as soon as the last
-//! analysis window (the last `analysis.window_steps` steps) and the one before agree
-//! ([`crate::analysis::windows_agree`], `numerics.steady_tolerance`) at [`STEADY_CHECKS`] checks in a row,
-//! or the body is at rest over the last window ([`crate::analysis::at_rest`], `numerics.rest_tolerance`),
-//! tested every [`StopRule::check_every`] steps (at whole multiples of it, so a resumed run tests at the same steps) and
-//! at `numerics.duration` at the latest. `summary.json` says which ended the run (`stop_reason`) and when
+//! By `numerics.stop` ([`StopRule`](crate::config::StopRule)): at `numerics.duration`, or, with
+//! `"quasi-steady"`, as soon as the last analysis window (the last `analysis.window_steps` steps) and the one
+//! before agree ([`crate::analysis::windows_agree`], `numerics.steady_tolerance`) at [`STEADY_CHECKS`] checks
+//! in a row, or the body is at rest over the last window ([`crate::analysis::at_rest`],
+//! `numerics.rest_tolerance`), tested every [`StopRule::check_every`](crate::config::StopRule::check_every)
+//! steps (at whole multiples of it, so a resumed run tests at the same steps) and at `numerics.duration` at
+//! the latest. `summary.json` says which ended the run (`stop_reason`) and when
 //! (`stopped_at_s`); its window statistics are those of the last window either way.
 //!
 //! Files are written atomically; `summary.json` only for a run that finished. A failing run keeps its partial
@@ -28,41 +29,44 @@
 //! rule's decision included: the checkpoint holds the samples it tests), except `summary.json`'s
 //! `wall_time_s` and `cpu_time_s` (the wall and CPU time of all segments together, which no two runs share)
 //! and `phase_wall_time` (of the last segment). The checkpoints are deleted when the run finishes.
+//!
+//! ## The parts
+//!
+//! This module drives the run and writes its summary; `resolution` checks the time step before it starts,
+//! `record` keeps the time series and the samples the analysis needs, `stopping` applies the stopping rule,
+//! `checkpoints` writes and holds the checkpoints, `failure` writes `failure.json`.
+
+mod checkpoints;
+mod failure;
+mod record;
+mod resolution;
+mod stopping;
+
+pub use checkpoints::{FIRST_CHECKPOINT_AFTER_S, RunState};
+pub use record::{RecorderState, TIMESERIES_COLUMNS, timeseries_row};
+pub use resolution::{MIN_STEPS_PER_PERIOD, refuse_under_resolved, resolution_warnings};
+pub use stopping::{HALVES_TOLERANCE, STEADY_CHECKS};
+
+use checkpoints::Checkpointer;
+use failure::write_failure;
+use record::{History, Recorder};
+use resolution::fmt_short;
+use stopping::{Stopper, halves_agree};
 
 use crate::Case;
-use crate::analysis::{
-    HeaveResponse, MIN_PERIODS, WindowSummary, at_rest, heave_response, summarise_window, windows_agree,
-};
+use crate::analysis::{HeaveResponse, MIN_PERIODS, WindowSummary, heave_response, summarise_window};
 use crate::checkpoint::{self, CheckpointError};
-use crate::config::StopRule;
 use crate::cost::{StepCost, run_cpu_time};
 use crate::coupling::NOISE_FLOOR_MARGIN;
 use crate::io::CsvPosition;
 use crate::io::snapshot::SnapshotRecorder;
 use crate::io::{self, CsvWriter, OutputError};
-use crate::sim::{Observation, SimError, Simulation, SimulationState, StateError};
-use crate::state::{StateMismatch, copy_at_most};
-use serde::{Deserialize, Serialize};
+use crate::sim::{Observation, SimError, Simulation, StateError};
+use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
-
-/// Columns of `timeseries.csv`.
-pub const TIMESERIES_COLUMNS: [&str; 9] = [
-    "t_s",
-    "x_cm_m",
-    "y_cm_m",
-    "v_par_m_s",
-    "v_perp_m_s",
-    "tail_lateral_m",
-    "head_curvature_1_m",
-    "tail_curvature_1_m",
-    "coupling_iterations",
-];
-
-/// Checkpoints kept in `DIR/checkpoints`: the newest ones, so a damaged newest still leaves one to resume.
-const CHECKPOINTS_KEPT: usize = 2;
 
 /// A run that failed.
 #[derive(Debug, thiserror::Error)]
@@ -208,7 +212,7 @@ pub struct RunSummary {
     pub parameters: Case,
 }
 
-/// Which rule ended a run ([`StopRule`]).
+/// Which rule ended a run ([`StopRule`](crate::config::StopRule)).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum StopReason {
@@ -521,106 +525,6 @@ fn drive(
     Ok(summary)
 }
 
-/// Fewest time steps per period of the highest mode a run can excite ([`resolution_warnings`]): the
-/// trapezoidal rule's period error, (omega dt)^2 / 12, is 0.8% there and grows as dt^2.
-pub const MIN_STEPS_PER_PERIOD: f64 = 20.0;
-
-/// Largest difference of the analysis window's halves' V-bar, relative to the RMS of V_par over the window,
-/// for `quasi_steady` (dimensionless).
-pub const HALVES_TOLERANCE: f64 = 0.05;
-
-/// Most elements of the body on which [`resolution_warnings`] computes the modes: its first three converge
-/// at order 2 in the element size, within 1% at 40 elements, and a 2000-element modal analysis is not cheap.
-const RESOLUTION_ELEMENTS: usize = 40;
-
-/// Whether the two halves of a window of V_par (m/s) with V-bar `halves` agree relative to the velocity's
-/// own scale, its RMS over the window: V-bar itself for a swimmer, the oscillation for a body that beats in
-/// place. A window without motion (RMS 0) is not judged steady.
-fn halves_agree(v_par: &[f64], halves: [f64; 2]) -> bool {
-    let rms = (v_par.iter().map(|v| v * v).sum::<f64>() / v_par.len().max(1) as f64).sqrt();
-    rms > 0.0 && (halves[0] - halves[1]).abs() <= HALVES_TOLERANCE * rms
-}
-
-/// The highest frequency (Hz) a run of `case` can excite, and what it is: the forcing frequency of a
-/// travelling wave or a heave; for the feedback swimmer and the passive body the third fluid-loaded bending
-/// mode of the body (free-free), since the delayed feedback destabilises the first three modes over the
-/// delays of the paper's Fig. 6 and 7 (`docs/reproduction.md`).
-fn highest_excited(case: &Case) -> Option<(f64, String)> {
-    use crate::config::ActuationKind;
-    let a = &case.actuation;
-    match a.kind {
-        ActuationKind::Wave => Some((a.wave.frequency, "actuation.wave.frequency".to_string())),
-        ActuationKind::Heave => Some((a.heave.frequency, "actuation.heave.frequency".to_string())),
-        ActuationKind::Feedback | ActuationKind::None => {
-            let mut coarse = case.clone();
-            coarse.structure.elements = coarse.structure.elements.min(RESOLUTION_ELEMENTS);
-            let f = crate::coupling::fluid_loaded_frequencies(&coarse).ok()?;
-            let k = f.len().min(3).checked_sub(1)?;
-            let f = &f[k];
-            let kind = if a.kind == ActuationKind::Feedback {
-                "feedback"
-            } else {
-                "passive"
-            };
-            Some((
-                *f,
-                format!(
-                    "fluid-loaded bending mode {} of the body, the highest a {kind} run can excite",
-                    k + 1
-                ),
-            ))
-        }
-    }
-}
-
-/// What makes a run of `case` not resolve its own dynamics, before it starts: `numerics.dt` giving fewer
-/// than [`MIN_STEPS_PER_PERIOD`] steps per period of the highest frequency the run can excite. A run with
-/// such a warning is refused unless `numerics.allow_under_resolved`; then the warnings go into
-/// `summary.json`.
-pub fn resolution_warnings(case: &Case) -> Vec<String> {
-    let dt = case.numerics.dt;
-    let Some((f, what)) = highest_excited(case).filter(|(f, _)| f.is_finite() && *f > 0.0) else {
-        return Vec::new();
-    };
-    let steps = 1.0 / (f * dt);
-    if steps >= MIN_STEPS_PER_PERIOD {
-        return Vec::new();
-    }
-    vec![format!(
-        "numerics.dt = {} s: {} steps per period of {} Hz ({what}), fewer than {MIN_STEPS_PER_PERIOD}, so the \
-         run does not resolve its own beat; use numerics.dt <= {} s, or set numerics.allow_under_resolved = true \
-         to run anyway (summary.json then lists this warning)",
-        fmt_short(dt),
-        fmt_short(steps),
-        fmt_short(f),
-        fmt_short(1.0 / (MIN_STEPS_PER_PERIOD * f))
-    )]
-}
-
-/// [`resolution_warnings`] as a refusal, unless `numerics.allow_under_resolved`: what `run`, `check` and
-/// `sweep` (for every point, before the first runs) say before any work starts.
-pub fn refuse_under_resolved(case: &Case) -> Result<(), RunError> {
-    let warnings = resolution_warnings(case);
-    match warnings.is_empty() || case.numerics.allow_under_resolved {
-        true => Ok(()),
-        false => Err(RunError::UnderResolved(warnings.join("\n"))),
-    }
-}
-
-/// A number in at most 4 significant digits, for messages.
-fn fmt_short(x: f64) -> String {
-    if x == 0.0 || !x.is_finite() {
-        return x.to_string();
-    }
-    let digits = (3 - x.abs().log10().floor() as i32).max(0) as usize;
-    let s = format!("{x:.digits$}");
-    if s.contains('.') {
-        s.trim_end_matches('0').trim_end_matches('.').to_string()
-    } else {
-        s
-    }
-}
-
 /// `before` (s, the CPU time of earlier segments) plus the run's CPU time since the reading `started` (s);
 /// `None` if either is unknown.
 fn cpu_since(before: Option<f64>, started: Option<f64>) -> Option<f64> {
@@ -638,402 +542,6 @@ struct Tally {
     cpu_time_s: Option<f64>,
     /// Consecutive checks of the quasi-steady rule so far at which the two windows agreed.
     steady_checks: usize,
-}
-
-/// Consecutive checks at which the last two analysis windows must agree for the quasi-steady rule to end
-/// a run: one agreement of a signal that still wanders (a beat whose amplitude still rings, say) can be
-/// chance, two an eighth of a window apart much less so.
-pub const STEADY_CHECKS: usize = 2;
-
-/// Applies the case's stopping rule ([`StopRule`]) to the history after each step.
-struct Stopper {
-    rule: StopRule,
-    window: usize,
-    every: usize,
-    dt: f64,
-    steady_tolerance: f64,
-    /// The at-rest limits: speed (m/s) and tail displacement (m).
-    rest_limits: [f64; 2],
-    /// The two windows of a series, oldest first, for the tests (allocated once).
-    scratch: [Vec<f64>; 2],
-}
-
-impl Stopper {
-    fn new(case: &Case) -> Self {
-        let window = case.analysis.window_steps;
-        let n = &case.numerics;
-        let length = case.structure.length;
-        let scratch = match n.stop {
-            StopRule::Duration => [Vec::new(), Vec::new()],
-            StopRule::QuasiSteady => [Vec::with_capacity(2 * window), Vec::with_capacity(2 * window)],
-        };
-        Stopper {
-            rule: n.stop,
-            window,
-            every: StopRule::check_every(window),
-            dt: n.dt,
-            steady_tolerance: n.steady_tolerance,
-            rest_limits: [
-                n.rest_tolerance * length * case.analysis.first_natural_frequency,
-                n.rest_tolerance * length,
-            ],
-            scratch,
-        }
-    }
-
-    /// Whether the rule ends the run after step `step`, and why; `None` to go on (the duration ends the
-    /// run by the loop's end). `steady_checks` counts the consecutive checks at which the windows agreed.
-    fn decide(&mut self, step: usize, history: &History, steady_checks: &mut usize) -> Option<StopReason> {
-        if self.rule == StopRule::Duration || !step.is_multiple_of(self.every) || step < self.window {
-            return None;
-        }
-        let w = self.window;
-        let [a, b] = &mut self.scratch;
-        history.unroll_last_into(&history.speed, w, a);
-        history.unroll_last_into(&history.tail, w, b);
-        if at_rest(a, b, self.rest_limits[0], self.rest_limits[1]) {
-            return Some(StopReason::AtRest);
-        }
-        if step < 2 * w {
-            return None;
-        }
-        history.unroll_last_into(&history.v_par, 2 * w, a);
-        history.unroll_last_into(&history.tail, 2 * w, b);
-        match windows_agree(&a[..w], &b[..w], &a[w..], &b[w..], self.dt, self.steady_tolerance) {
-            true => *steady_checks += 1,
-            false => *steady_checks = 0,
-        }
-        (*steady_checks >= STEADY_CHECKS).then_some(StopReason::QuasiSteady)
-    }
-}
-
-/// What a checkpoint of a run holds ([`crate::checkpoint`]): the simulation's state and the recorder's.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct RunState {
-    /// The simulation between two steps.
-    pub simulation: SimulationState,
-    /// Where the outputs stood.
-    pub recorder: RecorderState,
-}
-
-/// The run recorder's state, as plain data ([`crate::state`]): where `timeseries.csv` stood (so a resumed run
-/// can check and continue it), the samples of the last steps the analysis and the stopping rule need
-/// (the private `History`, oldest first) and the run's counters.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct RecorderState {
-    /// Bytes of `timeseries.csv` written, the header included.
-    pub timeseries_bytes: u64,
-    /// Its lines written, the header included.
-    pub timeseries_rows: u64,
-    /// FNV-1a 64 of those bytes ([`crate::io::fnv1a`]).
-    pub timeseries_hash: u64,
-    /// Swimming velocity V_par of the recorded steps, oldest first (m/s).
-    pub history_v_par: Vec<f64>,
-    /// Lateral tail displacement of the recorded steps (m).
-    pub history_tail: Vec<f64>,
-    /// Absolute tail y of the recorded steps (m), for the heave rig.
-    pub history_tail_y: Vec<f64>,
-    /// Swimming speed |V| of the recorded steps (m/s), for the at-rest test.
-    pub history_speed: Vec<f64>,
-    /// Sum of the coupling iterations over the steps taken.
-    pub iterations_sum: usize,
-    /// Their maximum.
-    pub iterations_max: usize,
-    /// Wall time of the run so far, all segments (s).
-    pub wall_time_s: f64,
-    /// CPU time charged to the run so far, all segments (s; [`run_cpu_time`]); `None` if unknown.
-    pub cpu_time_s: Option<f64>,
-    /// Consecutive checks of the quasi-steady rule so far at which the two windows agreed.
-    pub steady_checks: usize,
-}
-
-impl RecorderState {
-    fn of(rec: &Recorder, tally: &Tally) -> Self {
-        let at = rec.csv.position();
-        RecorderState {
-            timeseries_bytes: at.bytes,
-            timeseries_rows: at.rows,
-            timeseries_hash: at.hash,
-            history_v_par: rec.history.unrolled(&rec.history.v_par),
-            history_tail: rec.history.unrolled(&rec.history.tail),
-            history_tail_y: rec.history.unrolled(&rec.history.tail_y),
-            history_speed: rec.history.unrolled(&rec.history.speed),
-            iterations_sum: tally.iterations_sum,
-            iterations_max: tally.iterations_max,
-            wall_time_s: tally.wall_time_s,
-            cpu_time_s: tally.cpu_time_s,
-            steady_checks: tally.steady_checks,
-        }
-    }
-}
-
-/// Wall time (s) after which a run (or a resumed segment) writes its first checkpoint when
-/// `output.checkpoint_interval` is longer: the later ones follow that interval.
-pub const FIRST_CHECKPOINT_AFTER_S: f64 = 60.0;
-
-/// Writes checkpoints on the case's schedule into `DIR/checkpoints`, keeping the newest few.
-struct Checkpointer {
-    dir: PathBuf,
-    every: usize,
-    interval: f64,
-    last: Instant,
-    case_hash: u64,
-    /// Checkpoints written in this segment.
-    written: usize,
-    /// The encoded file, its allocation reused between checkpoints.
-    buf: Vec<u8>,
-}
-
-impl Checkpointer {
-    fn new(case: &Case, out: &Path) -> Self {
-        Checkpointer {
-            dir: checkpoint::dir_of(out),
-            every: case.output.checkpoint_every,
-            interval: case.output.checkpoint_interval,
-            last: Instant::now(),
-            case_hash: checkpoint::case_hash(case),
-            written: 0,
-            buf: Vec::new(),
-        }
-    }
-
-    fn due(&self, step: usize) -> bool {
-        // The first checkpoint of a segment comes early: a run killed in its first minutes loses at most
-        // one of them. Only the clock changes; what a checkpoint holds does not.
-        let interval = match self.written {
-            0 => self.interval.min(FIRST_CHECKPOINT_AFTER_S),
-            _ => self.interval,
-        };
-        (self.every > 0 && step.is_multiple_of(self.every))
-            || (interval > 0.0 && self.last.elapsed().as_secs_f64() >= interval)
-    }
-
-    /// Syncs the time series, then writes the state atomically: a checkpoint on disk never points past the
-    /// durable end of the series.
-    fn write(&mut self, sim: &Simulation, rec: &mut Recorder, tally: &Tally) -> Result<PathBuf, RunError> {
-        rec.csv.sync()?;
-        let state = RunState {
-            simulation: sim.state(),
-            recorder: RecorderState::of(rec, tally),
-        };
-        let path = self.dir.join(checkpoint::file_name(sim.steps()));
-        checkpoint::write(&path, &state, self.case_hash, sim.steps() as u64, &mut self.buf)?;
-        for (_, old) in checkpoint::list(&self.dir).into_iter().skip(CHECKPOINTS_KEPT) {
-            let _ = std::fs::remove_file(old);
-        }
-        self.last = Instant::now();
-        self.written += 1;
-        Ok(path)
-    }
-}
-
-/// `DIR/failure.json`: what failed, where, and the state it left.
-#[derive(Serialize)]
-struct Failure<'a> {
-    error: String,
-    kind: &'static str,
-    step: usize,
-    t: f64,
-    last_observation: Option<ObservationJson>,
-    nodes: Nodes<'a>,
-    wake_particles: usize,
-}
-
-#[derive(Serialize)]
-struct Nodes<'a> {
-    x: &'a [f64],
-    y: &'a [f64],
-    u: &'a [f64],
-    v: &'a [f64],
-}
-
-#[derive(Serialize)]
-struct ObservationJson {
-    t: f64,
-    x_cm: f64,
-    y_cm: f64,
-    v_par: f64,
-    v_perp: f64,
-    tail_lateral: f64,
-    head_curvature: f64,
-    tail_curvature: f64,
-    coupling_iterations: usize,
-}
-
-fn write_failure(out: &Path, e: &SimError, sim: &Simulation, last: Option<&Observation>) -> Result<(), OutputError> {
-    let (x, y, u, v) = sim.nodes();
-    let step = e.step();
-    let f = Failure {
-        error: e.to_string(),
-        kind: e.kind(),
-        step,
-        t: step as f64 * sim.case().numerics.dt,
-        last_observation: last.map(|o| ObservationJson {
-            t: o.t,
-            x_cm: o.centroid[0],
-            y_cm: o.centroid[1],
-            v_par: o.v_par,
-            v_perp: o.v_perp,
-            tail_lateral: o.tail_lateral,
-            head_curvature: o.head_curvature,
-            tail_curvature: o.tail_curvature,
-            coupling_iterations: o.coupling_iterations,
-        }),
-        nodes: Nodes { x, y, u, v },
-        wake_particles: sim.fluid().wake().len(),
-    };
-    let json = serde_json::to_string_pretty(&f).expect("failure serialises");
-    io::write_atomic(&out.join("failure.json"), json.as_bytes())
-}
-
-/// The time series file and the samples of the last steps.
-struct Recorder {
-    csv: CsvWriter,
-    history: History,
-    /// The last observation, for `failure.json`.
-    last: Option<Observation>,
-}
-
-impl Recorder {
-    fn new(path: &Path, case: &Case) -> Result<Self, OutputError> {
-        Ok(Recorder {
-            csv: CsvWriter::create(path, &TIMESERIES_COLUMNS)?,
-            history: History::new(case),
-            last: None,
-        })
-    }
-
-    fn record(&mut self, o: &Observation, step: usize, every: usize) -> Result<(), OutputError> {
-        if !step.is_multiple_of(every) {
-            return Ok(());
-        }
-        self.csv.row(&timeseries_row(o))
-    }
-}
-
-/// The row of `timeseries.csv` for an observation, in the order of [`TIMESERIES_COLUMNS`] (SI units as the
-/// column names say; the coupling iterations as a number).
-pub fn timeseries_row(o: &Observation) -> [f64; TIMESERIES_COLUMNS.len()] {
-    [
-        o.t,
-        o.centroid[0],
-        o.centroid[1],
-        o.v_par,
-        o.v_perp,
-        o.tail_lateral,
-        o.head_curvature,
-        o.tail_curvature,
-        o.coupling_iterations as f64,
-    ]
-}
-
-/// The per-step samples of the last steps that the analysis window and the stopping rule need, in rings
-/// (so a step allocates nothing): with `numerics.stop = "duration"` the analysis window, recorded over the
-/// run's last `analysis.window_steps` steps as before; with `"quasi-steady"` the last two windows, recorded
-/// from the first step.
-struct History {
-    /// Samples kept per series.
-    capacity: usize,
-    /// The first step recorded.
-    first_step: usize,
-    /// V_par (m/s).
-    v_par: Vec<f64>,
-    /// The tail's lateral displacement (m).
-    tail: Vec<f64>,
-    /// The tail node's absolute y (m), for the heave rig's amplitude ratio.
-    tail_y: Vec<f64>,
-    /// The swimming speed |V| (m/s).
-    speed: Vec<f64>,
-    /// Where the next sample goes once the rings are full: the oldest.
-    next: usize,
-}
-
-impl History {
-    fn new(case: &Case) -> Self {
-        let window = case.analysis.window_steps;
-        let (capacity, first_step) = match case.numerics.stop {
-            StopRule::Duration => (window, (case.total_steps() + 1).saturating_sub(window).max(1)),
-            StopRule::QuasiSteady => (2 * window, 1),
-        };
-        let ring = || Vec::with_capacity(capacity);
-        History {
-            capacity,
-            first_step,
-            v_par: ring(),
-            tail: ring(),
-            tail_y: ring(),
-            speed: ring(),
-            next: 0,
-        }
-    }
-
-    /// Samples recorded after `steps` steps.
-    fn expected_len(&self, steps: usize) -> usize {
-        (steps + 1).saturating_sub(self.first_step).min(self.capacity)
-    }
-
-    /// Records step `step` with its observation and the tail node's absolute y (m), if it is one to keep.
-    fn push(&mut self, step: usize, o: &Observation, tail_y: f64) {
-        if step < self.first_step {
-            return;
-        }
-        let speed = o.v_par.hypot(o.v_perp);
-        let samples = [o.v_par, o.tail_lateral, tail_y, speed];
-        let filling = self.v_par.len() < self.capacity;
-        let series = [&mut self.v_par, &mut self.tail, &mut self.tail_y, &mut self.speed];
-        if filling {
-            for (s, v) in series.into_iter().zip(samples) {
-                s.push(v);
-            }
-        } else {
-            for (s, v) in series.into_iter().zip(samples) {
-                s[self.next] = v;
-            }
-            self.next = (self.next + 1) % self.capacity;
-        }
-    }
-
-    /// The last `n` samples of `series` (one of this history's), oldest first, into `out`.
-    fn unroll_last_into(&self, series: &[f64], n: usize, out: &mut Vec<f64>) {
-        let (newer, older) = series.split_at(self.next);
-        out.clear();
-        out.extend(older.iter().chain(newer).skip(series.len().saturating_sub(n)));
-    }
-
-    /// The last `n` samples of `series`, oldest first.
-    fn unrolled_last(&self, series: &[f64], n: usize) -> Vec<f64> {
-        let mut out = Vec::with_capacity(n.min(series.len()));
-        self.unroll_last_into(series, n, &mut out);
-        out
-    }
-
-    /// All samples of `series`, oldest first.
-    fn unrolled(&self, series: &[f64]) -> Vec<f64> {
-        self.unrolled_last(series, series.len())
-    }
-
-    /// Puts back the samples of a checkpoint after `steps` steps: as many as the run recorded by then.
-    fn restore(&mut self, saved: &RecorderState, steps: usize) -> Result<(), StateMismatch> {
-        let expected = self.expected_len(steps);
-        let cap = self.capacity;
-        for (field, dst, src) in [
-            ("recorder.history_v_par", &mut self.v_par, &saved.history_v_par),
-            ("recorder.history_tail", &mut self.tail, &saved.history_tail),
-            ("recorder.history_tail_y", &mut self.tail_y, &saved.history_tail_y),
-            ("recorder.history_speed", &mut self.speed, &saved.history_speed),
-        ] {
-            copy_at_most(field, dst, src, cap)?;
-            if src.len() != expected {
-                return Err(StateMismatch::Length {
-                    field,
-                    found: src.len(),
-                    expected,
-                });
-            }
-        }
-        self.next = 0;
-        Ok(())
-    }
 }
 
 /// Watches a run step by step: the command line draws its progress bar from it; `()` ignores everything.
@@ -1055,25 +563,6 @@ impl RunProgress for () {}
 mod tests {
     use super::*;
     use std::sync::Mutex;
-    use std::time::Duration;
-
-    /// The default case's clock of 600 s writes its first checkpoint after a minute, the next ones after
-    /// 600 s again (the issue-21 run killed after 9 minutes lost everything).
-    #[test]
-    fn the_first_checkpoint_comes_after_a_minute() {
-        let case = Case::default();
-        assert_eq!(case.output.checkpoint_interval, 600.0);
-        let mut c = Checkpointer::new(&case, Path::new("unused"));
-        let ago = |s: f64| Instant::now() - Duration::from_secs_f64(s);
-        c.last = ago(FIRST_CHECKPOINT_AFTER_S - 5.0);
-        assert!(!c.due(1));
-        c.last = ago(FIRST_CHECKPOINT_AFTER_S + 1.0);
-        assert!(c.due(1));
-        c.written = 1;
-        assert!(!c.due(1));
-        c.last = ago(601.0);
-        assert!(c.due(1));
-    }
 
     /// Raises the stop flag from inside `step` at `at`, as the Python module's callback does.
     struct StopAt {
