@@ -42,7 +42,7 @@ pub(crate) fn numbers(name: &str, values: &Bound<'_, PyAny>) -> PyResult<Vec<f64
 /// modes: natural frequencies of the body (Hz). stability: the reduced model's chart (Fig. 8).
 /// onset: the full model's linear stability, which mode grows where along tau/T1, in seconds.
 /// sweep: a resumable parameter study as a dict of NumPy arrays; results: a sweep directory's tables read
-/// back; keep: its results without the time series.
+/// back; status: where a sweep stands; keep: its results without the time series.
 /// Units are SI.
 #[pymodule]
 #[pyo3(name = "swimfsi")]
@@ -57,6 +57,7 @@ fn swimfsi_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(study::sweep, m)?)?;
     m.add_function(wrap_pyfunction!(study::keep, m)?)?;
     m.add_function(wrap_pyfunction!(study::results, m)?)?;
+    m.add_function(wrap_pyfunction!(study::status, m)?)?;
     m.add_function(wrap_pyfunction!(onset::onset, m)?)?;
     m.add("SimulationError", m.py().get_type::<SimulationError>())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;

@@ -378,6 +378,44 @@ pub fn results(py: Python<'_>, dir: PathBuf) -> PyResult<Py<PyDict>> {
     Ok(table)
 }
 
+/// Where the sweep in `dir` stands, as `swimfsi status DIR` reports it (it reads the directory only, so it
+/// can watch a sweep running elsewhere): `points` (int), `finished`, `failed`, `started` and `not_started`
+/// (counts), `started_points` (a list of dicts: `index`, `id`, `checkpoint_step` and `total_steps`, None
+/// where unknown), `finished_cpu_s` (s) and `report`, the command line's text. ValueError for a directory
+/// that is not a sweep's.
+#[pyfunction]
+pub fn status(py: Python<'_>, dir: PathBuf) -> PyResult<Py<PyDict>> {
+    use swimfsi::sweep::status::{PointState, SweepStatus};
+    let s = SweepStatus::of(&dir).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let (finished, failed, started, not_started) = s.counts();
+    let d = PyDict::new(py);
+    d.set_item("points", s.points.len())?;
+    d.set_item("finished", finished)?;
+    d.set_item("failed", failed)?;
+    d.set_item("started", started)?;
+    d.set_item("not_started", not_started)?;
+    let list = pyo3::types::PyList::empty(py);
+    for (index, id, state) in &s.points {
+        if let PointState::Started {
+            checkpoint_step,
+            total_steps,
+        } = state
+        {
+            let p = PyDict::new(py);
+            p.set_item("index", index)?;
+            p.set_item("id", id)?;
+            p.set_item("checkpoint_step", checkpoint_step)?;
+            p.set_item("total_steps", total_steps)?;
+            list.append(p)?;
+        }
+    }
+    d.set_item("started_points", list)?;
+    d.set_item("finished_cpu_s", s.finished_cpu_s())?;
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    d.set_item("report", s.report(&dir, cores))?;
+    Ok(d.unbind())
+}
+
 /// Copies the result directory `dir` (a run's or a sweep's) into `dest` without its time series,
 /// checkpoints and snapshots, as `swimfsi keep DIR DEST` does ([`swimfsi::io::keep::keep`]): a sweep kept so
 /// is the same sweep, and `sweep(..., out=dest)` there runs only the points it lacks. Returns `files`,

@@ -339,6 +339,10 @@ def test_ctrl_c_stops_a_sweep_with_checkpoints_and_the_same_call_continues_it(tm
     finally:
         signal.signal(signal.SIGINT, previous)
     assert "2 points not finished" in str(stopped.value) and str(out) in str(stopped.value)
+    where = swimfsi.status(out)
+    assert (where["points"], where["finished"], where["started"], where["not_started"]) == (2, 0, 2, 0)
+    assert all(0 < p["checkpoint_step"] < p["total_steps"] == 48000 for p in where["started_points"])
+    assert "2 started" in where["report"]
     points = sorted((out / "points").iterdir())
     assert len(points) == 2
     for p in points:
