@@ -201,8 +201,8 @@ def status(dir: _Path) -> dict[str, Any]:
     """Where the sweep in ``dir`` stands, as ``swimfsi status DIR`` reports it (it reads the directory only,
     so it can watch a sweep running elsewhere): ``points`` (int), ``finished``, ``failed``, ``started`` and
     ``not_started`` (counts), ``started_points`` (a list of dicts: ``index``, ``id``, ``checkpoint_step``
-    and ``total_steps``, None where unknown), ``finished_cpu_s`` (s) and ``report``, the command line's
-    text. ValueError for a directory that is not a sweep's."""
+    and ``total_steps``, None where unknown), ``finished_cpu_s`` (s, over the finished points that record
+    it) and ``report``, the command line's text. ValueError for a directory that is not a sweep's."""
 
 def keep(dir: _Path, dest: _Path) -> dict[str, int]:
     """Copies the result directory ``dir`` (a run's or a sweep's) into ``dest`` without its time series,

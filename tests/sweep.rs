@@ -372,7 +372,7 @@ fn a_signalled_sweep_checkpoints_its_running_points_and_resumes_them() {
     assert_eq!(table.matches(",missing,").count(), 2, "{table}");
     let status = |out: &Path| {
         let o = Command::new(EXE).arg("status").arg(out).output().unwrap();
-        assert!(o.status.success());
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         String::from_utf8(o.stdout).unwrap()
     };
     let stopped = status(&out);
@@ -381,9 +381,18 @@ fn a_signalled_sweep_checkpoints_its_running_points_and_resumes_them() {
         "{stopped}"
     );
     assert_eq!(stopped.matches("checkpoint at step").count(), 2, "{stopped}");
+    let point = status(&point_dirs(&out)[0]);
+    assert!(point.contains("a run, not finished: checkpoint at step"), "{point}");
+    let zero = Command::new(EXE)
+        .args(["status", "--jobs", "0"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(!zero.status.success() && String::from_utf8_lossy(&zero.stderr).contains("--jobs 0"));
 
     sweep(&file, &out, &[]);
-    assert!(status(&out).contains("2 points: 2 finished"));
+    let done = status(&out);
+    assert!(done.contains("2 points: 2 finished"), "{done}");
     sweep(&file, &dir.join("uninterrupted"), &[]);
     assert_eq!(results(&out), results(&dir.join("uninterrupted")));
     assert_eq!(timeseries(&out), timeseries(&dir.join("uninterrupted")));

@@ -365,10 +365,14 @@ pub fn results(py: Python<'_>, dir: PathBuf) -> PyResult<Py<PyDict>> {
         )));
     }
     if !dir.join("results.csv").is_file() {
-        return Err(PyValueError::new_err(format!(
-            "{}: not a sweep directory (it has no results.csv)",
-            dir.display()
-        )));
+        let why = match swimfsi::io::read_marker(&dir) {
+            Some(_) => {
+                "a sweep without its results.csv yet (a sweep writes it when it returns; `swimfsi sweep \
+                        --collect DIR` writes it now)"
+            }
+            None => "not a sweep directory (it has no results.csv)",
+        };
+        return Err(PyValueError::new_err(format!("{}: {why}", dir.display())));
     }
     let table = read_results(py, &dir.join("results.csv"))?;
     let labels = dir.join("labels.csv");
@@ -381,7 +385,8 @@ pub fn results(py: Python<'_>, dir: PathBuf) -> PyResult<Py<PyDict>> {
 /// Where the sweep in `dir` stands, as `swimfsi status DIR` reports it (it reads the directory only, so it
 /// can watch a sweep running elsewhere): `points` (int), `finished`, `failed`, `started` and `not_started`
 /// (counts), `started_points` (a list of dicts: `index`, `id`, `checkpoint_step` and `total_steps`, None
-/// where unknown), `finished_cpu_s` (s) and `report`, the command line's text. ValueError for a directory
+/// where unknown), `finished_cpu_s` (s, over the finished points that record it) and `report`, the command
+/// line's text. ValueError for a directory
 /// that is not a sweep's.
 #[pyfunction]
 pub fn status(py: Python<'_>, dir: PathBuf) -> PyResult<Py<PyDict>> {
@@ -410,7 +415,7 @@ pub fn status(py: Python<'_>, dir: PathBuf) -> PyResult<Py<PyDict>> {
         }
     }
     d.set_item("started_points", list)?;
-    d.set_item("finished_cpu_s", s.finished_cpu_s())?;
+    d.set_item("finished_cpu_s", s.finished_cpu_s().0)?;
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     d.set_item("report", s.report(&dir, cores))?;
     Ok(d.unbind())

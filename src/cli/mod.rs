@@ -295,33 +295,37 @@ pub fn main() -> ExitCode {
 /// `swimfsi status DIR`: the sweep's report, or one line for a run directory.
 fn status(dir: &std::path::Path, jobs: Option<usize>) -> anyhow::Result<()> {
     use crate::sweep::status::{PointState, SweepStatus};
-    if crate::io::read_marker(dir).is_some_and(|m| m.command == "run") {
+    if jobs == Some(0) {
+        anyhow::bail!("--jobs 0: must be at least 1");
+    }
+    // A run: its marker says so, or (written before the markers) it has a case and no points/.
+    let run = match crate::io::read_marker(dir) {
+        Some(m) => m.command == "run",
+        None => !dir.join("points").is_dir() && dir.join("case.toml").is_file(),
+    };
+    if run {
         let what = match PointState::of(dir) {
-            PointState::Finished { cpu_time_s } => format!("finished ({cpu_time_s:.0} s of CPU; summary.json)"),
-            PointState::Failed => "failed (error.txt)".to_string(),
+            PointState::Finished { cpu_time_s } => format!(
+                "finished ({}; summary.json)",
+                cpu_time_s.map_or("its CPU time not recorded".to_string(), |c| format!("{c:.0} s of CPU"))
+            ),
+            PointState::Failed => "failed (failure.json says where and why)".to_string(),
             PointState::Started {
                 checkpoint_step: Some(step),
                 total_steps,
             } => format!(
                 "not finished: checkpoint at step {step}{}; if it is not running, `swimfsi run --resume {}` \
-                 continues it",
+                 continues it (a case that writes snapshots starts over)",
                 total_steps.map_or(String::new(), |t| format!(" of at most {t}")),
                 dir.display()
             ),
             PointState::Started { .. } => "not finished, no checkpoint yet".to_string(),
-            PointState::NotStarted => "holds no case.toml: not a run".to_string(),
-        };
-        let what = match dir.join("failure.json").is_file() {
-            true => "failed (failure.json says where and why)".to_string(),
-            false => what,
+            PointState::NotStarted => "its case.toml is missing: not started, or not a run's".to_string(),
         };
         println!("{}: a run, {what}", dir.display());
         return Ok(());
     }
     let cores = jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    if cores == 0 {
-        anyhow::bail!("--jobs 0: must be at least 1");
-    }
     print!("{}", SweepStatus::of(dir)?.report(dir, cores));
     Ok(())
 }

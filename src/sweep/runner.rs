@@ -361,6 +361,8 @@ pub(super) struct Listed {
     pub keys: Vec<String>,
     pub points: Vec<(u64, String, Vec<f64>)>,
     pub foreign: usize,
+    /// Whether the points are `sweep.json`'s (else the point directories', `sweep.json` absent or unreadable).
+    pub from_sweep_file: bool,
 }
 
 /// The points of the sweep in `out`: those `DIR/sweep.json` lists, or in a directory from before
@@ -407,7 +409,9 @@ pub(super) fn listed_points(out: &Path) -> Result<Listed, OutputError> {
             .collect()
     };
     let mut foreign = 0;
-    match read_json(&out.join(SWEEP_FILE)) {
+    let list = read_json(&out.join(SWEEP_FILE));
+    let from_sweep_file = list.is_some();
+    match list {
         Some(list) => {
             keys = strings(&list["keys"]);
             for p in list["points"].as_array().into_iter().flatten() {
@@ -438,6 +442,7 @@ pub(super) fn listed_points(out: &Path) -> Result<Listed, OutputError> {
         keys,
         points: listed,
         foreign,
+        from_sweep_file,
     })
 }
 
@@ -449,6 +454,7 @@ pub fn collect_points(out: &Path) -> Result<Collected, OutputError> {
         keys,
         points: listed,
         foreign,
+        ..
     } = listed_points(out)?;
     let points = out.join("points");
     let mut text = String::from("index,id,");

@@ -6,12 +6,13 @@ use super::runner::{Listed, listed_points};
 use crate::io::OutputError;
 use std::path::Path;
 
-/// Where one point stands.
+/// Where one point (or any run directory) stands.
 #[derive(Debug, Clone, PartialEq)]
 pub enum PointState {
-    /// Finished: its summary, with the CPU time of its run (s, all segments).
-    Finished { cpu_time_s: f64 },
-    /// Failed: its error.txt (a sweep retries it only when told to).
+    /// Finished: it has its summary.json (what a sweep and a resume take as finished), with the CPU time of
+    /// its run (s, all segments) where the summary says it.
+    Finished { cpu_time_s: Option<f64> },
+    /// Failed: its error.txt (a sweep's point; a sweep retries it only when told to) or failure.json.
     Failed,
     /// Started and not finished (running now, or stopped): the step of its newest checkpoint (None before
     /// the first) out of the most its case runs (None if its case.toml does not say).
@@ -19,8 +20,48 @@ pub enum PointState {
         checkpoint_step: Option<usize>,
         total_steps: Option<usize>,
     },
-    /// Not started: no directory of its own yet.
+    /// Not started: no directory of its own yet, or one with only the sweep's point.json.
     NotStarted,
+}
+
+impl PointState {
+    /// Where the run whose directory is `d` stands (a sweep's point, or any run directory).
+    pub fn of(d: &Path) -> PointState {
+        if d.join("summary.json").is_file() {
+            let cpu_time_s = std::fs::read_to_string(d.join("summary.json"))
+                .ok()
+                .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+                .and_then(|s| s["cpu_time_s"].as_f64());
+            return PointState::Finished { cpu_time_s };
+        }
+        if d.join("error.txt").is_file() || d.join("failure.json").is_file() {
+            return PointState::Failed;
+        }
+        // The case as the run wrote it, read for its length alone (no validation: any readable case counts).
+        let Ok(text) = std::fs::read_to_string(d.join("case.toml")) else {
+            return PointState::NotStarted;
+        };
+        let numerics = text
+            .parse::<toml::Table>()
+            .ok()
+            .and_then(|t| t.get("numerics").cloned());
+        let number = |key: &str| {
+            numerics
+                .as_ref()
+                .and_then(|n| n.get(key))
+                .and_then(toml::Value::as_float)
+        };
+        PointState::Started {
+            checkpoint_step: crate::checkpoint::list(&crate::checkpoint::dir_of(d))
+                .first()
+                .map(|c| c.0),
+            // As Case::total_steps counts them.
+            total_steps: match (number("duration"), number("dt")) {
+                (Some(duration), Some(dt)) if dt > 0.0 => Some((duration / dt).round() as usize),
+                _ => None,
+            },
+        }
+    }
 }
 
 /// Where a sweep directory stands.
@@ -30,27 +71,36 @@ pub struct SweepStatus {
     pub points: Vec<(u64, String, PointState)>,
     /// Point directories that are not the sweep's (another sweep run into the same directory).
     pub foreign: usize,
-    /// Whether the directory lists its points (`sweep.json`); one from before it knows only the points that
-    /// have a directory.
+    /// Whether the points come from the sweep's own list (`sweep.json`); without it (a sweep from before it,
+    /// or an unreadable one) only the points that have a directory are known.
     pub listed: bool,
+}
+
+/// "n point" or "n points".
+fn points(n: usize) -> String {
+    format!("{n} point{}", if n == 1 { "" } else { "s" })
 }
 
 impl SweepStatus {
     /// The status of the sweep in `dir` (a directory that is not a sweep's is refused, saying what it is).
     pub fn of(dir: &Path) -> Result<SweepStatus, OutputError> {
-        let Listed { points, foreign, .. } = listed_points(dir)?;
+        let Listed {
+            points,
+            foreign,
+            from_sweep_file,
+            ..
+        } = listed_points(dir)?;
         let points = points
             .into_iter()
             .map(|(index, id, _)| {
-                let d = dir.join("points").join(&id);
-                let state = point_state(&d);
+                let state = PointState::of(&dir.join("points").join(&id));
                 (index, id, state)
             })
             .collect();
         Ok(SweepStatus {
             points,
             foreign,
-            listed: dir.join("sweep.json").is_file(),
+            listed: from_sweep_file,
         })
     }
 
@@ -68,25 +118,26 @@ impl SweepStatus {
         c
     }
 
-    /// Total CPU time of the finished points (s).
-    pub fn finished_cpu_s(&self) -> f64 {
+    /// The finished points' CPU time: (total of those that record it (s), how many record it).
+    pub fn finished_cpu_s(&self) -> (f64, usize) {
         self.points
             .iter()
-            .map(|(_, _, s)| match s {
+            .filter_map(|(_, _, s)| match s {
                 PointState::Finished { cpu_time_s } => *cpu_time_s,
-                _ => 0.0,
+                _ => None,
             })
-            .sum()
+            .fold((0.0, 0), |(sum, n), c| (sum + c, n + 1))
     }
 
     /// The report `swimfsi status` prints: the counts, how far the started points' checkpoints reach, the
-    /// finished points' CPU time and, at their mean, what the unfinished ones would take on `cores` cores.
+    /// finished points' CPU time and, at their mean, what the unfinished ones would take on `cores` cores
+    /// (a point on one core each).
     pub fn report(&self, dir: &Path, cores: usize) -> String {
         let (finished, failed, started, not_started) = self.counts();
         let mut text = format!(
-            "{}: a sweep of {} points: {finished} finished, {failed} failed, {started} started, {not_started} not started\n",
+            "{}: a sweep of {}: {finished} finished, {failed} failed, {started} started, {not_started} not started\n",
             dir.display(),
-            self.points.len()
+            points(self.points.len())
         );
         for (index, id, s) in &self.points {
             if let PointState::Started {
@@ -106,84 +157,50 @@ impl SweepStatus {
             }
         }
         if failed > 0 {
-            text.push_str("  failed points have their message in points/<id>/error.txt; a sweep with --retry-failed runs them again\n");
-        }
-        let cpu = self.finished_cpu_s();
-        if !self.listed {
             text.push_str(
-                "  (no sweep.json: a sweep from before it, of which only the points with a directory are known)\n",
+                "  failed points have their message in points/<id>/error.txt; a sweep with --retry-failed runs them again\n",
             );
+        }
+        if !self.listed {
+            text.push_str("  (no readable sweep.json: only the points with a directory are known)\n");
+        }
+        let (cpu, recorded) = self.finished_cpu_s();
+        if finished > recorded {
+            text.push_str(&format!(
+                "  finished points without their CPU time in summary.json: {}\n",
+                finished - recorded
+            ));
         }
         let left = self.points.len() - finished - failed;
         if finished > 0 && left == 0 {
-            text.push_str(&format!(
-                "CPU time of the finished points: {cpu:.0} s; {}\n",
-                if self.listed {
-                    "none left to run"
-                } else {
-                    "every known point has finished"
-                }
-            ));
-        } else if finished > 0 {
-            let mean = cpu / finished as f64;
+            let rest = if self.listed {
+                "none left to run"
+            } else {
+                "every known point has finished"
+            };
+            match recorded {
+                0 => text.push_str(&format!("{rest}\n")),
+                _ => text.push_str(&format!("CPU time of the finished points: {cpu:.0} s; {rest}\n")),
+            }
+        } else if recorded > 0 {
+            let mean = cpu / recorded as f64;
+            // Each point runs on one core: the rest takes whole rounds of `cores` points.
+            let rounds = left.div_ceil(cores.max(1));
             text.push_str(&format!(
                 "CPU time of the finished points: {cpu:.0} s, {mean:.0} s a point; the {left} unfinished: about {:.1} CPU h at that mean, {:.1} h of wall time {cores} at a time\n",
                 left as f64 * mean / 3600.0,
-                left as f64 * mean / 3600.0 / cores.max(1) as f64
+                rounds as f64 * mean / 3600.0
             ));
+        } else {
+            text.push_str("no point has recorded its CPU time yet: nothing to estimate the rest from\n");
         }
         if self.foreign > 0 {
             text.push_str(&format!(
-                "{} point directories are another sweep's (left out of results.csv)\n",
-                self.foreign
+                "{} of another sweep's in points/ (left out of results.csv)\n",
+                points(self.foreign)
             ));
         }
         text
-    }
-}
-
-impl PointState {
-    /// Where the run whose directory is `d` stands (a sweep's point, or any run directory).
-    pub fn of(d: &Path) -> PointState {
-        point_state(d)
-    }
-}
-
-/// Where the point whose directory is `d` stands.
-fn point_state(d: &Path) -> PointState {
-    if let Some(cpu_time_s) = std::fs::read_to_string(d.join("summary.json"))
-        .ok()
-        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
-        .map(|s| s["cpu_time_s"].as_f64().unwrap_or(f64::NAN))
-    {
-        return PointState::Finished { cpu_time_s };
-    }
-    if d.join("error.txt").is_file() {
-        return PointState::Failed;
-    }
-    // The case as the run wrote it, read for its length alone (no validation: any readable case counts).
-    let Ok(text) = std::fs::read_to_string(d.join("case.toml")) else {
-        // point.json only: written as the point was taken, before its run wrote its case.
-        return PointState::NotStarted;
-    };
-    let numerics = text
-        .parse::<toml::Table>()
-        .ok()
-        .and_then(|t| t.get("numerics").cloned());
-    let number = |key: &str| {
-        numerics
-            .as_ref()
-            .and_then(|n| n.get(key))
-            .and_then(toml::Value::as_float)
-    };
-    PointState::Started {
-        checkpoint_step: crate::checkpoint::list(&crate::checkpoint::dir_of(d))
-            .first()
-            .map(|c| c.0),
-        total_steps: match (number("duration"), number("dt")) {
-            (Some(duration), Some(dt)) if dt > 0.0 => Some((duration / dt).round() as usize),
-            _ => None,
-        },
     }
 }
 
@@ -226,7 +243,9 @@ mod tests {
         assert_eq!(
             states,
             [
-                &PointState::Finished { cpu_time_s: 2400.0 },
+                &PointState::Finished {
+                    cpu_time_s: Some(2400.0)
+                },
                 &PointState::Failed,
                 &PointState::Started {
                     checkpoint_step: Some(800),
@@ -250,12 +269,37 @@ mod tests {
             "{report}"
         );
         assert!(report.contains("point 3 (d): no checkpoint yet"), "{report}");
-        // The three unfinished and not failed points at the finished one's 2,400 s.
+        // The three unfinished and not failed points at the finished one's 2,400 s, on 2 cores: two rounds.
         assert!(
-            report.contains("the 3 unfinished: about 2.0 CPU h at that mean, 1.0 h of wall time 2 at a time"),
+            report.contains("the 3 unfinished: about 2.0 CPU h at that mean, 1.3 h of wall time 2 at a time"),
             "{report}"
         );
         assert!(SweepStatus::of(&dir.join("points").join("a")).is_err());
+
+        // A summary without its CPU time counts as finished and stays out of the mean; a failed run's
+        // failure.json is a failure; without sweep.json only the point directories are known.
+        std::fs::write(point("d").join("summary.json"), r#"{"cpu_time_s": null}"#).unwrap();
+        std::fs::write(c.join("failure.json"), "{}").unwrap();
+        std::fs::remove_file(dir.join("sweep.json")).unwrap();
+        for id in ["a", "b", "c", "d"] {
+            std::fs::write(
+                point(id).join("point.json"),
+                r#"{"index": 0, "keys": [], "values": []}"#,
+            )
+            .unwrap();
+        }
+        let status = SweepStatus::of(&dir).unwrap();
+        assert!(!status.listed);
+        assert_eq!(status.counts(), (2, 2, 0, 0));
+        assert_eq!(status.finished_cpu_s(), (2400.0, 1));
+        let report = status.report(&dir, 2);
+        assert!(report.contains("a sweep of 4 points: 2 finished, 2 failed"), "{report}");
+        assert!(
+            report.contains("finished points without their CPU time in summary.json: 1"),
+            "{report}"
+        );
+        assert!(report.contains("no readable sweep.json"), "{report}");
+        assert!(report.contains("every known point has finished"), "{report}");
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }
