@@ -209,7 +209,8 @@ def keep(dir: _Path, dest: _Path) -> dict[str, int]:
     checkpoints and snapshots, as ``swimfsi keep DIR DEST``: the points' cases, summaries and labels, the
     sweep's tables and pictures, and its marker, so that ``sweep(..., out=dest)`` there is the same sweep and
     runs only the points it lacks. ``dest`` must be new, empty or an earlier copy of the same result.
-    Returns ``files`` and ``bytes`` copied and ``left_out`` (entries); raises OSError where it refuses."""
+    Returns ``files`` and ``bytes`` copied, ``left_out`` (entries) and ``unfinished`` (points of a sweep
+    neither finished nor failed, not copied); raises OSError where it refuses."""
 
 def onset(
     case: Optional[Case] = None,

@@ -424,7 +424,8 @@ pub fn status(py: Python<'_>, dir: PathBuf) -> PyResult<Py<PyDict>> {
 /// Copies the result directory `dir` (a run's or a sweep's) into `dest` without its time series,
 /// checkpoints and snapshots, as `swimfsi keep DIR DEST` does ([`swimfsi::io::keep::keep`]): a sweep kept so
 /// is the same sweep, and `sweep(..., out=dest)` there runs only the points it lacks. Returns `files`,
-/// `bytes` (copied) and `left_out` (entries); raises OSError, naming the directory, where the command line
+/// `bytes` (copied), `left_out` (entries) and `unfinished` (points of a sweep neither finished nor failed,
+/// not copied); raises OSError, naming the directory, where the command line
 /// refuses.
 #[pyfunction]
 pub fn keep(py: Python<'_>, dir: PathBuf, dest: PathBuf) -> PyResult<Py<PyDict>> {
@@ -435,5 +436,6 @@ pub fn keep(py: Python<'_>, dir: PathBuf, dest: PathBuf) -> PyResult<Py<PyDict>>
     d.set_item("files", kept.files)?;
     d.set_item("bytes", kept.bytes)?;
     d.set_item("left_out", kept.left_out)?;
+    d.set_item("unfinished", kept.unfinished)?;
     Ok(d.unbind())
 }

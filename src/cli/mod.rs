@@ -147,8 +147,9 @@ enum Command {
         jobs: Option<usize>,
     },
     /// Copy a result directory (a run's, a sweep's, a swept figure's) without its time series, checkpoints
-    /// and snapshots: what a sweep needs to be drawn again and continued elsewhere (the way `results/` keeps
-    /// the paper's sweeps). DEST must be new, empty, or an earlier copy of the same result.
+    /// and snapshots, and of a sweep only its finished and failed points: what a sweep needs to be drawn again
+    /// and continued elsewhere (the way `results/` keeps the paper's sweeps). DEST must be new, empty, or an
+    /// earlier copy of the same result.
     Keep {
         /// The result directory (the --out of the command that wrote it).
         dir: PathBuf,
@@ -264,12 +265,14 @@ pub fn main() -> ExitCode {
         Command::Keep { dir, dest } => crate::io::keep::keep(&dir, &dest)
             .map(|k| {
                 println!(
-                    "kept {} files ({:.1} MB) of {} in {}; left out {} time series, checkpoint and snapshot entries",
+                    "kept {} files ({:.1} MB) of {} in {}; left out {} time series, checkpoint and snapshot entries \
+                     and {} unfinished points",
                     k.files,
                     k.bytes as f64 / 1e6,
                     dir.display(),
                     dest.display(),
-                    k.left_out
+                    k.left_out,
+                    k.unfinished
                 )
             })
             .map_err(anyhow::Error::from),

@@ -4,6 +4,10 @@
 //! time series is gone), the sweep's list of points, its tables and its pictures. A kept sweep copied into a
 //! new directory continues there: its finished points are not run again.
 //!
+//! Of a sweep, only the points that have finished or failed are copied: one still running (or stopped with
+//! a checkpoint, which is left out) would be a case file and nothing else, a point that reads as started
+//! in the copy though nothing of its run is there; the copy runs it from the start when continued.
+//!
 //! The copy keeps the source's marker ([`super::MARKER`]), so it is the same sweep (or run) to every
 //! command. It writes into a directory that is new, empty, or an earlier copy of the same result (its
 //! marker names the same command and case), and there overwrites only the files the source has: a file
@@ -33,6 +37,8 @@ pub struct Kept {
     pub bytes: u64,
     /// Entries left out ([`LEFT_OUT`]), each counted once (a folder as one).
     pub left_out: usize,
+    /// Point directories of a sweep left out because their point had neither finished nor failed.
+    pub unfinished: usize,
 }
 
 /// Copies the result directory `src` (one that a swimfsi command wrote: it has the marker) into `dest`,
@@ -90,7 +96,15 @@ pub fn keep(src: &Path, dest: &Path) -> Result<Kept, OutputError> {
         }
     }
     let mut kept = Kept::default();
-    copy_dir(src, dest, &mut kept)?;
+    let points = src.join("points");
+    let sweep = marker.command == "sweep";
+    let unfinished = |d: &Path| {
+        sweep
+            && d.parent() == Some(points.as_path())
+            && !d.join("summary.json").is_file()
+            && !d.join("error.txt").is_file()
+    };
+    copy_dir(src, dest, &unfinished, &mut kept)?;
     Ok(kept)
 }
 
@@ -100,8 +114,9 @@ fn nearest_existing(path: &Path) -> Option<PathBuf> {
     absolute.ancestors().find(|p| p.exists()).map(Path::to_path_buf)
 }
 
-/// Copies the entries of `src` into `dest` (created), recursively, but the left-out ones.
-fn copy_dir(src: &Path, dest: &Path, kept: &mut Kept) -> Result<(), OutputError> {
+/// Copies the entries of `src` into `dest` (created), recursively, but the left-out ones and the
+/// `unfinished` directories.
+fn copy_dir(src: &Path, dest: &Path, unfinished: &dyn Fn(&Path) -> bool, kept: &mut Kept) -> Result<(), OutputError> {
     fs::create_dir_all(dest).map_err(io_err(dest))?;
     let mut entries: Vec<fs::DirEntry> = fs::read_dir(src)
         .map_err(io_err(src))?
@@ -121,8 +136,10 @@ fn copy_dir(src: &Path, dest: &Path, kept: &mut Kept) -> Result<(), OutputError>
         }
         let kind = entry.file_type().map_err(io_err(&from))?;
         let to = dest.join(&name);
-        if kind.is_dir() {
-            copy_dir(&from, &to, kept)?;
+        if kind.is_dir() && unfinished(&from) {
+            kept.unfinished += 1;
+        } else if kind.is_dir() {
+            copy_dir(&from, &to, unfinished, kept)?;
         } else if kind.is_file() {
             let bytes = fs::read(&from).map_err(io_err(&from))?;
             write_atomic(&to, &bytes)?;
@@ -169,15 +186,17 @@ mod tests {
         fs::write(running.join(".summary.json.1-0.tmp"), "half").unwrap();
     }
 
-    /// The copy holds the small files, the marker among them, and none of the large ones; a second copy
-    /// over the first overwrites what the source has and keeps what only the copy has.
+    /// The copy holds the small files, the marker among them, none of the large ones and nothing of the
+    /// point still running; a second copy over the first overwrites what the source has and keeps what only
+    /// the copy has.
     #[test]
     fn a_kept_sweep_has_its_small_files_and_no_time_series() {
         let (src, dest) = (scratch("src"), scratch("dest"));
         sweep_dir(&src);
         let kept = keep(&src, &dest).unwrap();
-        assert_eq!(kept.files, 10);
-        assert_eq!(kept.left_out, 3);
+        assert_eq!(kept.files, 9);
+        assert_eq!(kept.left_out, 2);
+        assert_eq!(kept.unfinished, 1);
         assert_eq!(read_marker(&dest), read_marker(&src));
         for f in [
             "results.csv",
@@ -185,15 +204,14 @@ mod tests {
             "sweep.json",
             "fig.png",
             "points/aaaa/summary.json",
-            "points/bbbb/case.toml",
         ] {
             assert_eq!(fs::read(dest.join(f)).unwrap(), fs::read(src.join(f)).unwrap(), "{f}");
         }
         for f in [
             "points/aaaa/timeseries.csv",
             "points/aaaa/checkpoints",
-            "points/bbbb/timeseries.csv.partial",
-            "points/bbbb/.summary.json.1-0.tmp",
+            // The running point: nothing of it, its case neither.
+            "points/bbbb",
         ] {
             assert!(!dest.join(f).exists(), "{f}");
         }
