@@ -420,7 +420,7 @@ fn a_sweep_stopped_before_it_starts_runs_no_point() {
     let outcomes = run_sweep(&sweep, &options).unwrap();
     assert_eq!(outcomes.len(), 6);
     assert!(outcomes.iter().all(|(_, o)| *o == PointOutcome::Interrupted));
-    let stopped = SweepInterrupted::of(&out, &outcomes).unwrap();
+    let stopped = SweepInterrupted::of(&out, outcomes.iter().map(|(_, o)| o)).unwrap();
     assert_eq!((stopped.finished, stopped.unfinished), (0, 6));
     assert!(stopped.to_string().contains("the same command again continues it"));
     let table = std::fs::read_to_string(out.join("results.csv")).unwrap();

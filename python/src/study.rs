@@ -288,7 +288,7 @@ pub fn sweep(
             return Err(e);
         }
         let how = match &ran {
-            Ok(outcomes) => SweepInterrupted::of(&dir, outcomes).map_or_else(
+            Ok(outcomes) => SweepInterrupted::of(&dir, outcomes.iter().map(|(_, o)| o)).map_or_else(
                 || format!("the sweep had finished: its results are in {}", dir.display()),
                 |stopped| format!("{stopped}, in Python swimfsi.sweep(..., out={dir:?})"),
             ),
@@ -352,7 +352,8 @@ fn read_results(py: Python<'_>, path: &std::path::Path) -> PyResult<Py<PyDict>> 
 #[pyfunction]
 pub fn results(py: Python<'_>, dir: PathBuf) -> PyResult<Py<PyDict>> {
     // Sweeps committed before the marker have none: the table itself is what is needed.
-    if let Some(m) = swimfsi::io::read_marker(&dir).filter(|m| m.command != "sweep") {
+    let marker = swimfsi::io::read_marker(&dir);
+    if let Some(m) = marker.as_ref().filter(|m| m.command != "sweep") {
         return Err(PyValueError::new_err(format!(
             "{}: holds the output of `swimfsi {}`, not a sweep{}",
             dir.display(),
@@ -365,7 +366,7 @@ pub fn results(py: Python<'_>, dir: PathBuf) -> PyResult<Py<PyDict>> {
         )));
     }
     if !dir.join("results.csv").is_file() {
-        let why = match swimfsi::io::read_marker(&dir) {
+        let why = match marker {
             Some(_) => {
                 "a sweep without its results.csv yet (a sweep writes it when it returns; `swimfsi sweep \
                         --collect DIR` writes it now)"
@@ -386,8 +387,7 @@ pub fn results(py: Python<'_>, dir: PathBuf) -> PyResult<Py<PyDict>> {
 /// can watch a sweep running elsewhere): `points` (int), `finished`, `failed`, `started` and `not_started`
 /// (counts), `started_points` (a list of dicts: `index`, `id`, `checkpoint_step` and `total_steps`, None
 /// where unknown), `finished_cpu_s` (s, over the finished points that record it) and `report`, the command
-/// line's text. ValueError for a directory
-/// that is not a sweep's.
+/// line's text. ValueError for a directory that is not a sweep's.
 #[pyfunction]
 pub fn status(py: Python<'_>, dir: PathBuf) -> PyResult<Py<PyDict>> {
     use swimfsi::sweep::status::{PointState, SweepStatus};

@@ -67,7 +67,7 @@ pub fn run(a: Args<'_>) -> anyhow::Result<()> {
             eprintln!("point {i} failed: {m}");
         }
     }
-    if let Some(stopped) = SweepInterrupted::of(&out, &outcomes) {
+    if let Some(stopped) = SweepInterrupted::of(&out, outcomes.iter().map(|(_, o)| o)) {
         return Err(stopped.into());
     }
     report_foreign(&out, collect_points(&out).map_or(0, |c| c.foreign));

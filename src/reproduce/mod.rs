@@ -167,7 +167,7 @@ fn run_or_draw(
         stop: watch.stop.clone(),
     };
     let outcomes = run_sweep(sweep, &options)?;
-    if let Some(stopped) = SweepInterrupted::of(out, &outcomes) {
+    if let Some(stopped) = SweepInterrupted::of(out, outcomes.iter().map(|(_, o)| o)) {
         return Err(stopped.into());
     }
     let failed = outcomes

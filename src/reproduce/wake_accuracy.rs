@@ -179,8 +179,7 @@ fn wake_accuracy_with(
             _ => None,
         })
         .collect();
-    let indexed: Vec<(usize, PointOutcome)> = outcomes.iter().map(|(_, o)| o.clone()).enumerate().collect();
-    if let Some(stopped) = crate::sweep::SweepInterrupted::of(out, &indexed) {
+    if let Some(stopped) = crate::sweep::SweepInterrupted::of(out, outcomes.iter().map(|(_, o)| o)) {
         for f in &failures {
             eprintln!("{f}");
         }

@@ -88,9 +88,9 @@ pub struct SweepInterrupted {
 }
 
 impl SweepInterrupted {
-    /// The interruption of the sweep into `dir` whose `outcomes` these are, if any point was interrupted.
-    pub fn of(dir: &Path, outcomes: &[(usize, PointOutcome)]) -> Option<SweepInterrupted> {
-        let count = |f: fn(&PointOutcome) -> bool| outcomes.iter().filter(|(_, o)| f(o)).count();
+    /// The interruption of the sweep into `dir` whose points' `outcomes` these are, if any was interrupted.
+    pub fn of<'a>(dir: &Path, outcomes: impl Iterator<Item = &'a PointOutcome> + Clone) -> Option<SweepInterrupted> {
+        let count = |f: fn(&PointOutcome) -> bool| outcomes.clone().filter(|o| f(o)).count();
         let unfinished = count(|o| *o == PointOutcome::Interrupted);
         (unfinished > 0).then(|| SweepInterrupted {
             dir: dir.to_path_buf(),
@@ -103,12 +103,11 @@ impl SweepInterrupted {
 
 impl std::fmt::Display for SweepInterrupted {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let points = |n: usize| format!("{n} point{}", if n == 1 { "" } else { "s" });
         write!(
             f,
             "sweep into {} interrupted: {} not finished (those running stopped with a checkpoint), {} finished now",
             self.dir.display(),
-            points(self.unfinished),
+            points_text(self.unfinished),
             self.finished
         )?;
         if self.failed > 0 {
@@ -123,6 +122,11 @@ impl std::fmt::Display for SweepInterrupted {
 }
 
 impl std::error::Error for SweepInterrupted {}
+
+/// "n point" or "n points", for messages.
+pub(super) fn points_text(n: usize) -> String {
+    format!("{n} point{}", if n == 1 { "" } else { "s" })
+}
 
 /// Summary fields copied into `results.csv` (a text field such as `stop_reason` without quotes).
 const RESULT_FIELDS: [&str; 14] = [

@@ -2,7 +2,7 @@
 //! how far their checkpoints reach) or not started, the CPU time the finished ones took, and what the rest
 //! would take at their mean. Reads the directory only, so it can watch a sweep that is running.
 
-use super::runner::{Listed, listed_points};
+use super::runner::{Listed, listed_points, points_text as points};
 use crate::io::OutputError;
 use std::path::Path;
 
@@ -74,11 +74,6 @@ pub struct SweepStatus {
     /// Whether the points come from the sweep's own list (`sweep.json`); without it (a sweep from before it,
     /// or an unreadable one) only the points that have a directory are known.
     pub listed: bool,
-}
-
-/// "n point" or "n points".
-fn points(n: usize) -> String {
-    format!("{n} point{}", if n == 1 { "" } else { "s" })
 }
 
 impl SweepStatus {
