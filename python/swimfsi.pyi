@@ -238,3 +238,31 @@ def onset(
     ``mode``, ``from_tau_over_t1``, ``to_tau_over_t1``, ``peak_growth_rate_per_s``,
     ``peak_at_tau_over_t1``; ``speed`` and ``wall_seconds``. ValueError names the argument, the value and the
     rule (a heave case is refused)."""
+
+def measure_onset(
+    tau_over_t1: Union[Sequence[float], npt.ArrayLike],
+    case: Optional[Case] = None,
+    gain: Optional[float] = None,
+    damping: Optional[Union[Sequence[float], npt.ArrayLike]] = None,
+    modes: Sequence[int] = (1, 2),
+    duration: float = 8.0,
+    calibrate: bool = True,
+) -> dict[str, Any]:
+    """The growth rates of ``onset`` measured on the nonlinear solver, as ``swimfsi onset --measure``: for
+    each damping eta (s), seeded mode and delay tau/T1 (rounded to whole time steps), a ``duration``-second
+    run (more than 2, at most 20) of the case at ``gain`` chi (N m^2, default the case's), from a straight
+    body bent into a 1 mm-tail copy of the seeded fluid-loaded mode; each mode's growth rate fitted to the
+    successive peaks of its projection. With ``calibrate``, a run of each seeded mode without the feedback
+    first measures its free decay, and the calibrated prediction is given beside the linear model's.
+
+    One to two CPU minutes a run at the paper's resolution (8 s), in parallel over the cores
+    (RAYON_NUM_THREADS); Ctrl-C takes effect once the runs end. Returns ``rows``, a dict of arrays with one
+    entry per run with the feedback and mode of the model: ``eta``, ``tau_over_t1`` (as run), ``tau_steps``,
+    ``seeded_mode``, ``mode`` (int, 1-based), ``measured_per_s`` (1/s), ``predicted_per_s`` (the model's
+    rightmost root of the mode, 1/s), ``mean_v_par`` (m/s, after max(1 s, 2 tau)),
+    ``predicted_wake_per_s`` (with the wake's share about straight swimming at that speed, when above
+    0.01 m/s), ``largest_tail_m``, ``fitted_until_s``, ``measured_hz``, ``predicted_hz``,
+    ``calibrated_per_s``, ``calibrated_hz`` (the seeded mode's rows only), ``failure`` (str, empty unless the
+    run failed), NaN where not fitted; ``passive``, the free decays: ``eta``, ``mode``, ``growth_per_s``,
+    ``frequency_hz``, ``predicted_per_s``, ``predicted_hz``; and ``wall_seconds``. ValueError names the
+    argument, the value and the rule, before any run (a heave case and an under-resolved one are refused)."""

@@ -652,3 +652,37 @@ fn onset_measure_writes_its_runs_beside_the_chart() {
     let o = swimfsi(&d, &args);
     assert!(!o.status.success() && stderr(&o).contains("--force"), "{}", stderr(&o));
 }
+
+/// `onset --measure`'s refusals name the option, the value and the rule, and come before `--out` is made.
+#[test]
+fn onset_measure_refusals_name_the_option_before_any_work() {
+    let d = scratch("onset-measure-refusals");
+    for (args, message) in [
+        (
+            &["--measure", "0.63", "--measure-duration", "1"][..],
+            "--measure-duration 1: allowed: more than 2 s",
+        ),
+        (&["--measure", "0.5,0"], "--measure 0: allowed: finite, above 0"),
+        (
+            &["--measure", "0.63", "--measure-modes", "0"],
+            "--measure-modes 0: allowed: 1 or more",
+        ),
+        (
+            &["--measure", "0.63", "--measure-modes", "5"],
+            "--measure-modes 5: allowed: 1..=4",
+        ),
+        (&["--measure", "0.63", "--gain", "1,2"], "one gain at a time"),
+        (
+            &["--measure", "0.63", "--gain", "1e9"],
+            "--gain 1000000000: allowed: finite, |chi| <= 1000 EI",
+        ),
+    ] {
+        let o = swimfsi(&d, &[&["onset", "--out", "o"][..], args].concat());
+        assert!(
+            !o.status.success() && stderr(&o).contains(message),
+            "{args:?}: {}",
+            stderr(&o)
+        );
+        assert!(!d.join("o").exists(), "{args:?}");
+    }
+}

@@ -558,3 +558,57 @@ fn a_seeded_run_starts_in_its_mode() {
         assert!(run.failure.is_none() && run.t.len() == case.total_steps());
     }
 }
+
+/// Every refusal of a measurement names the spec's field and comes before any run: a gain beyond 1000 EI, an
+/// empty list, a damping or delay out of range, mode 0, a duration out of (2, 20] s; and a heave case and an
+/// under-resolved one are refused. The spec each starts from passes.
+#[test]
+fn a_measurement_refuses_each_bad_value_by_its_field() {
+    use swimfsi::onset::measure::{MAX_DURATION_S, MIN_DURATION_S, MeasureError, MeasureSpec};
+    let case = swimfsi::Case::default();
+    let good = MeasureSpec {
+        gain: None,
+        damping: vec![0.005],
+        delays_over_t1: vec![0.63],
+        modes: vec![1, 2],
+        duration_s: 8.0,
+        calibrate: true,
+    };
+    good.check(&case).unwrap();
+    let field = |change: &dyn Fn(&mut MeasureSpec)| {
+        let mut s = good.clone();
+        change(&mut s);
+        match s.check(&case) {
+            Err(MeasureError::Parameter { argument, .. } | MeasureError::NoValues { argument }) => argument,
+            other => panic!("{other:?}"),
+        }
+    };
+    let ei = case.structure.bending_stiffness;
+    assert_eq!(field(&|s| s.gain = Some(-1000.0 * ei * (1.0 + 1e-9))), "gain");
+    assert_eq!(field(&|s| s.gain = Some(f64::NAN)), "gain");
+    assert_eq!(field(&|s| s.damping.clear()), "damping");
+    assert_eq!(field(&|s| s.damping = vec![0.005, -0.001]), "damping");
+    assert_eq!(field(&|s| s.damping = vec![f64::NAN]), "damping");
+    assert_eq!(field(&|s| s.delays_over_t1.clear()), "delays_over_t1");
+    assert_eq!(field(&|s| s.delays_over_t1 = vec![0.0]), "delays_over_t1");
+    assert_eq!(field(&|s| s.delays_over_t1 = vec![0.5, 101.0]), "delays_over_t1");
+    assert_eq!(field(&|s| s.modes = vec![1, 0]), "modes");
+    assert_eq!(field(&|s| s.modes.clear()), "modes");
+    assert_eq!(field(&|s| s.duration_s = MIN_DURATION_S), "duration_s");
+    assert_eq!(field(&|s| s.duration_s = MAX_DURATION_S + 1e-9), "duration_s");
+    assert_eq!(field(&|s| s.duration_s = f64::INFINITY), "duration_s");
+    let mut edge = good.clone();
+    (edge.duration_s, edge.gain) = (MAX_DURATION_S, Some(1000.0 * ei));
+    edge.check(&case).unwrap();
+    let mut heave = case.clone();
+    heave.actuation.kind = swimfsi::config::ActuationKind::Heave;
+    assert!(matches!(
+        good.check(&heave),
+        Err(MeasureError::Onset(swimfsi::onset::OnsetError::Heave))
+    ));
+    let mut coarse = case.clone();
+    coarse.numerics.dt = 0.05;
+    assert!(matches!(good.check(&coarse), Err(MeasureError::UnderResolved(_))));
+    coarse.numerics.allow_under_resolved = true;
+    good.check(&coarse).unwrap();
+}

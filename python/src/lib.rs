@@ -7,7 +7,7 @@
 //! [`swimfsi::run::run_case_with`] and [`swimfsi::run::resume_run`] (and `load`, a run's files read back),
 //! [`study`] over the modal analysis,
 //! [`swimfsi::delay::Chart`], [`swimfsi::sweep::run_sweep`] and [`swimfsi::io::keep::keep`], [`onset`] over
-//! [`swimfsi::onset::OnsetRequest`]. The GIL is released while Rust computes.
+//! [`swimfsi::onset::OnsetRequest`] and [`swimfsi::onset::measure::measure`]. The GIL is released while Rust computes.
 //! Units are SI throughout, as in the library; the conventions (head at s = 0, signs, the body frame of
 //! V_par and V_perp) are the crate's (`src/lib.rs` of the repository).
 
@@ -40,7 +40,8 @@ pub(crate) fn numbers(name: &str, values: &Bound<'_, PyAny>) -> PyResult<Vec<f64
 /// run, resume: a whole run, its time series as NumPy arrays and its summary as a dict; load: a finished
 /// run's directory (the command line's, or a sweep point's) read back the same way.
 /// modes: natural frequencies of the body (Hz). stability: the reduced model's chart (Fig. 8).
-/// onset: the full model's linear stability, which mode grows where along tau/T1, in seconds.
+/// onset: the full model's linear stability, which mode grows where along tau/T1, in seconds;
+/// measure_onset: its growth rates measured on the nonlinear solver.
 /// sweep: a resumable parameter study as a dict of NumPy arrays; results: a sweep directory's tables read
 /// back; status: where a sweep stands; keep: its results without the time series.
 /// Units are SI.
@@ -59,6 +60,7 @@ fn swimfsi_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(study::results, m)?)?;
     m.add_function(wrap_pyfunction!(study::status, m)?)?;
     m.add_function(wrap_pyfunction!(onset::onset, m)?)?;
+    m.add_function(wrap_pyfunction!(onset::measure_onset, m)?)?;
     m.add("SimulationError", m.py().get_type::<SimulationError>())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

@@ -8,6 +8,7 @@ $SWIMFSI_BIN, or release/swimfsi in this repository's cargo target directory, bu
 
 import json
 import os
+import re
 import signal
 import subprocess
 import threading
@@ -449,3 +450,57 @@ def test_onset_defaults_are_the_clis_and_bad_values_raise(cli, tmp_path):
         swimfsi.onset(gain=[1e9])
     with pytest.raises(ValueError, match="1000001 points"):
         swimfsi.onset(tau_over_t1=np.arange(1_000_001) * 1e-4)
+
+
+def test_measure_onset_equals_the_cli_csv_and_the_charts_roots(cli, tmp_path):
+    # A 6-element body for 4 s (2.5 s leave too few peaks after max(1 s, 2 tau) to fit): one free decay and
+    # one run with the feedback.
+    case = swimfsi.Case({"structure.elements": 6, "analysis.window_steps": 40})
+    case_file = tmp_path / "c.toml"
+    case_file.write_text(case.to_toml())
+    args = ["--tau-over-t1", "0.6:0.7:0.05", "--measure", "0.63", "--measure-modes", "1", "--measure-duration", "4"]
+    subprocess.run([str(cli), "onset", str(case_file), "--out", str(tmp_path / "o"), *args], check=True, capture_output=True)
+    m = swimfsi.measure_onset([0.63], case, modes=[1], duration=4.0)
+    rows, passive = m["rows"], m["passive"]
+    # The failure column is quoted text; every other is a number printed to 6 decimals (largest_tail_m to 7
+    # significant digits).
+    lines = (tmp_path / "o" / "measure.csv").read_text().splitlines()
+    header = lines[0].split(",")[:-1]
+    table = np.array([[float(x) if x else np.nan for x in line.split(",")[:-1]] for line in lines[1:]]).T
+    assert len(rows["mode"]) == table.shape[1] == 3 and list(rows["failure"]) == ["", "", ""]
+    for name in header:
+        assert np.allclose(table[header.index(name)], rows[name], rtol=1e-6, atol=5e-7, equal_nan=True), name
+    header, table = read_csv(tmp_path / "o" / "passive.csv")
+    for name in header:
+        assert np.allclose(table[header.index(name)], passive[name], rtol=0, atol=5e-7, equal_nan=True), name
+    # The predictions are the chart's roots at the same delay, gain and damping (a model of three modes).
+    chart = swimfsi.onset(case, tau_over_t1=rows["tau_over_t1"][:1], modes=3)
+    assert np.array_equal(chart["tau_steps"], rows["tau_steps"][:1])
+    assert np.array_equal(chart["growth_rate_per_s"][0, 0, 0], rows["predicted_per_s"], equal_nan=True)
+    assert np.array_equal(chart["frequency_hz"][0, 0, 0], rows["predicted_hz"], equal_nan=True)
+    # At tau/T1 = 0.63 mode 1 grows in the model and in the run, and decays without the feedback; the
+    # calibrated prediction is made; the tail grew from the 1 mm bend.
+    assert rows["predicted_per_s"][0] > 0 and rows["measured_per_s"][0] > 0 and passive["growth_per_s"][0] < 0
+    assert np.isfinite(rows["calibrated_per_s"][0])
+    assert 1e-3 < rows["largest_tail_m"][0] < 0.05
+
+
+# A time step too long for the third mode (6.8 Hz: 6 steps a period), the delay a whole number of them.
+COARSE = {"numerics.dt": 0.025, "actuation.feedback.delay": 0.6, "analysis.window_steps": 40}
+
+
+def test_measure_onset_refuses_bad_values():
+    refusals = [
+        (dict(tau_over_t1=[0.0]), "tau_over_t1 = 0: allowed: finite, above 0, at most 100"),
+        (dict(tau_over_t1=[]), "tau_over_t1: no value given"),
+        (dict(tau_over_t1=[0.63], duration=2.0), "duration = 2: allowed: more than 2 s, at most 20 s"),
+        (dict(tau_over_t1=[0.63], modes=[0]), "modes = 0: allowed: 1 or more"),
+        (dict(tau_over_t1=[0.63], modes=[99]), "modes = [99]: allowed: 1 to 19"),
+        (dict(tau_over_t1=[0.63], damping=[2.0]), "damping = 2: allowed: finite, 0 to 1 s"),
+        (dict(tau_over_t1=[0.63], gain=1e9), "gain = 1000000000: allowed: finite, |chi| <= 1000 EI"),
+        (dict(tau_over_t1=[0.63], case=swimfsi.Case({"actuation.kind": "heave"})), 'actuation.kind = "heave"'),
+        (dict(tau_over_t1=[0.63], case=swimfsi.Case(COARSE)), "numerics.dt = 0.025 s"),
+    ]
+    for kwargs, message in refusals:
+        with pytest.raises(ValueError, match=re.escape(message)):
+            swimfsi.measure_onset(**kwargs)

@@ -71,16 +71,6 @@ fn parse_range(text: &str) -> anyhow::Result<Vec<f64>> {
     })
 }
 
-fn check_list(option: &str, values: &[f64], rule: &str, ok: impl Fn(f64) -> bool) -> anyhow::Result<()> {
-    if values.is_empty() {
-        bail!("{option}: no value given; allowed: {rule}");
-    }
-    if let Some(v) = values.iter().find(|&&v| !ok(v)) {
-        bail!("{option} {v}: allowed: {rule}");
-    }
-    Ok(())
-}
-
 pub fn run(a: &Args) -> anyhow::Result<()> {
     run_claimed(a, |case| {
         crate::io::claim_output_dir(&a.out, "onset", &crate::run::case_id(case), a.force)
@@ -126,41 +116,44 @@ pub fn run_claimed(a: &Args, claim: impl FnOnce(&Case) -> Result<(), crate::io::
     let measure = match &a.measure {
         None => None,
         Some(delays) => {
-            check_list("--measure", delays, "delays tau/T1 > 0, comma separated", |v| {
-                v.is_finite() && v > 0.0
-            })?;
             if gain.len() != 1 {
                 bail!(
                     "--measure with --gain {}: one gain at a time (its runs cost minutes each); allowed: a single --gain",
                     gain.iter().map(|g| g.to_string()).collect::<Vec<_>>().join(",")
                 );
             }
-            if !(a.measure_duration > 2.0 && a.measure_duration <= 20.0) {
-                bail!(
-                    "--measure-duration {}: allowed: 2 < s <= 20 (simulated seconds a run)",
-                    a.measure_duration
-                );
-            }
-            if let Some(m) = a.measure_modes.iter().find(|&&m| m == 0 || m > a.modes) {
+            if let Some(m) = a.measure_modes.iter().find(|&&m| m > a.modes) {
                 bail!(
                     "--measure-modes {m}: allowed: 1..={} (the --modes of the model)",
                     a.modes
                 );
             }
-            let mut measured = case.clone();
-            measured.actuation.feedback.gain = gain[0];
-            // The runs are the case's own: its other settings must stand as a run would take them.
-            crate::run::refuse_under_resolved(&measured)?;
-            Some((
-                measured,
-                crate::onset::measure::MeasureSpec {
-                    damping: damping.clone(),
-                    delays_over_t1: delays.clone(),
-                    modes: a.measure_modes.clone(),
-                    duration_s: a.measure_duration,
-                    calibrate: !a.no_calibration,
-                },
-            ))
+            let spec = crate::onset::measure::MeasureSpec {
+                gain: Some(gain[0]),
+                damping: damping.clone(),
+                delays_over_t1: delays.clone(),
+                modes: a.measure_modes.clone(),
+                duration_s: a.measure_duration,
+                calibrate: !a.no_calibration,
+            };
+            spec.check(&case).map_err(|e| {
+                use crate::onset::measure::MeasureError;
+                let option = |argument: &str| match argument {
+                    "delays_over_t1" => "--measure",
+                    "modes" => "--measure-modes",
+                    "duration_s" => "--measure-duration",
+                    "gain" => "--gain",
+                    _ => "--damping",
+                };
+                match e {
+                    MeasureError::Parameter { argument, value, rule } => {
+                        anyhow::anyhow!("{} {value}: allowed: {rule}", option(argument))
+                    }
+                    MeasureError::NoValues { argument } => anyhow::anyhow!("{}: no value given", option(argument)),
+                    other => other.into(),
+                }
+            })?;
+            Some(spec)
         }
     };
     claim(&case)?;
@@ -268,14 +261,14 @@ pub fn run_claimed(a: &Args, claim: impl FnOnce(&Case) -> Result<(), crate::io::
         pictures.len(),
         a.out.display()
     );
-    if let Some((measured, spec)) = &measure {
+    if let Some(spec) = &measure {
         let start = std::time::Instant::now();
         eprintln!(
             "measuring on the nonlinear solver: {} runs of {} s ...",
             spec.damping.len() * spec.modes.len() * (spec.delays_over_t1.len() + usize::from(spec.calibrate)),
             spec.duration_s
         );
-        let m = crate::onset::measure::measure(measured, spec)?;
+        let m = crate::onset::measure::measure(&case, spec)?;
         write_measurement(&m, &a.out)?;
         println!(
             "measured in {:.0} s -> {}/{{measure.csv, passive.csv}}; seeded modes (measured, predicted, calibrated, 1/s):",

@@ -15,6 +15,8 @@
 //! stiffness ([`calibrated_root`]). Only the seeded mode's rows are measurements of their own: what grows in
 //! the others starts from what the projection leaks and what the motion excites.
 
+use super::chart::{MAX_DAMPING, MAX_TAU_OVER_T1};
+use super::request::gain_refused;
 use super::wake::rightmost_with_wake;
 use super::{LinearModel, ModalDde, OnsetError, delay_steps_of, scalar_roots};
 use crate::Case;
@@ -61,11 +63,34 @@ pub enum MeasureError {
     /// A seeded mode outside the model.
     #[error("onset --measure: mode {mode} seeded, allowed: 1..={modes} (the model's bending modes)")]
     Mode { mode: usize, modes: usize },
+    /// A value of the spec that is not allowed: `argument` names the field of [`MeasureSpec`]
+    /// (`gain`, `damping`, `delays_over_t1`, `modes`, `duration_s`), so that each front end can name its own option.
+    #[error("onset --measure: {argument} = {value} is not allowed (allowed: {rule})")]
+    Parameter {
+        argument: &'static str,
+        value: f64,
+        rule: String,
+    },
+    /// A list of the spec is empty.
+    #[error("onset --measure: no {argument} given")]
+    NoValues { argument: &'static str },
+    /// The case's runs would be under-resolved (its `numerics.allow_under_resolved` unset).
+    #[error("onset --measure: {0}")]
+    UnderResolved(String),
 }
+
+/// Simulated time of a measuring run (s): more than [`MIN_DURATION_S`], at most [`MAX_DURATION_S`]. Below
+/// 2 s the fit, which starts at max(1 s, 2 tau), has too few peaks; beyond 20 s a run costs several CPU
+/// minutes and a growing mode has long left the linear range ([`LINEAR_LIMIT_M`]).
+pub const MIN_DURATION_S: f64 = 2.0;
+/// See [`MIN_DURATION_S`].
+pub const MAX_DURATION_S: f64 = 20.0;
 
 /// What to measure.
 #[derive(Debug, Clone)]
 pub struct MeasureSpec {
+    /// Feedback gain chi of the runs (N m^2 per unit span); None: the case's `actuation.feedback.gain`.
+    pub gain: Option<f64>,
     /// Kelvin–Voigt coefficients eta (s).
     pub damping: Vec<f64>,
     /// Delays tau/T1, each rounded to whole steps as a run rounds it.
@@ -76,6 +101,71 @@ pub struct MeasureSpec {
     pub duration_s: f64,
     /// Whether to run each seeded mode's free decay and give the calibrated prediction.
     pub calibrate: bool,
+}
+
+impl MeasureSpec {
+    /// Checks the spec against `case`, whose settings but the spec's the runs take: every refusal comes
+    /// before the first run. A heave case is refused (its body is held at the head); a seeded mode beyond the
+    /// case's bending modes is refused by [`measure`] as [`OnsetError::Modes`] once the model is built (a
+    /// fraction of a second).
+    pub fn check(&self, case: &Case) -> Result<(), MeasureError> {
+        let bad = |argument, value, rule: String| Err(MeasureError::Parameter { argument, value, rule });
+        if case.actuation.kind == crate::config::ActuationKind::Heave {
+            return Err(OnsetError::Heave.into());
+        }
+        if let Some(rule) = self.gain.and_then(|chi| gain_refused(case, chi)) {
+            return bad("gain", self.gain.unwrap_or(f64::NAN), rule);
+        }
+        for (argument, empty) in [
+            ("damping", self.damping.is_empty()),
+            ("delays_over_t1", self.delays_over_t1.is_empty()),
+            ("modes", self.modes.is_empty()),
+        ] {
+            if empty {
+                return Err(MeasureError::NoValues { argument });
+            }
+        }
+        if let Some(&e) = self
+            .damping
+            .iter()
+            .find(|e| !(e.is_finite() && (0.0..=MAX_DAMPING).contains(*e)))
+        {
+            return bad("damping", e, format!("finite, 0 to {MAX_DAMPING} s"));
+        }
+        if let Some(&d) = (self.delays_over_t1.iter()).find(|d| !(d.is_finite() && **d > 0.0 && **d <= MAX_TAU_OVER_T1))
+        {
+            return bad(
+                "delays_over_t1",
+                d,
+                format!("finite, above 0, at most {MAX_TAU_OVER_T1}"),
+            );
+        }
+        if let Some(&m) = self.modes.iter().find(|m| **m == 0) {
+            return bad("modes", m as f64, "1 or more (1-based)".into());
+        }
+        if !(self.duration_s > MIN_DURATION_S && self.duration_s <= MAX_DURATION_S) {
+            return bad(
+                "duration_s",
+                self.duration_s,
+                format!("more than {MIN_DURATION_S} s, at most {MAX_DURATION_S} s (simulated time a run)"),
+            );
+        }
+        match crate::run::refuse_under_resolved(&self.runs_case(case)) {
+            Ok(()) => Ok(()),
+            Err(e) => Err(MeasureError::UnderResolved(e.to_string())),
+        }
+    }
+
+    /// The case the runs start from: `case` at the spec's gain and duration, straight.
+    fn runs_case(&self, case: &Case) -> Case {
+        let mut base = case.clone();
+        if let Some(chi) = self.gain {
+            base.actuation.feedback.gain = chi;
+        }
+        base.initial.curvature = 0.0;
+        base.numerics.duration = self.duration_s;
+        base
+    }
 }
 
 /// One run from a bend shaped like mode `seed`: its time (s), the modal amplitudes of its deformation after
@@ -342,6 +432,7 @@ impl Measurement {
 /// Runs every (eta, seeded mode, delay) of `spec` on `case` (its gain; its time step, which rounds the
 /// delays), the free decays first when calibrating, in parallel over rayon's pool, and fits them.
 pub fn measure(case: &Case, spec: &MeasureSpec) -> Result<Measurement, MeasureError> {
+    spec.check(case)?;
     let f1 = case.analysis.first_natural_frequency;
     let dt = case.numerics.dt;
     // One model per damping: its modes do not depend on eta, but each run's case does.
@@ -356,9 +447,7 @@ pub fn measure(case: &Case, spec: &MeasureSpec) -> Result<Measurement, MeasureEr
             }
         }
     }
-    let mut base = case.clone();
-    base.initial.curvature = 0.0;
-    base.numerics.duration = spec.duration_s;
+    let base = spec.runs_case(case);
     let model = LinearModel::from_case(&base, spec.modes.iter().copied().max().unwrap_or(1).max(3))?;
     let runs: Vec<Result<SeededRun, MeasureError>> = jobs
         .par_iter()
@@ -374,7 +463,7 @@ pub fn measure(case: &Case, spec: &MeasureSpec) -> Result<Measurement, MeasureEr
         .collect();
     let mut passive = Vec::new();
     let mut rows = Vec::new();
-    let chi = case.actuation.feedback.gain;
+    let chi = base.actuation.feedback.gain;
     for ((eta, seed, steps), run) in jobs.iter().copied().zip(runs) {
         let run = run?;
         let Some(steps) = steps else {

@@ -97,6 +97,15 @@ pub struct OnsetRequest {
     pub wake_panels: usize,
 }
 
+/// Why the gain `chi` (N m^2) is refused for `case`'s charts and measurements (the rule in words), or None:
+/// finite, |chi| at most [`MAX_GAIN_OVER_EI`] EI.
+pub fn gain_refused(case: &Case, chi: f64) -> Option<String> {
+    let max_gain = MAX_GAIN_OVER_EI * case.structure.bending_stiffness;
+    (!(chi.is_finite() && chi.abs() <= max_gain)).then(|| {
+        format!("finite, |chi| <= {MAX_GAIN_OVER_EI} EI = {max_gain} N m^2 (EI the case's structure.bending_stiffness)")
+    })
+}
+
 impl OnsetRequest {
     /// The default chart of a case: [`DEFAULT_TAU_OVER_T1`], its own gain and damping, [`DEFAULT_MODES`],
     /// at rest.
@@ -127,15 +136,12 @@ impl OnsetRequest {
             speed: self.speed,
         };
         spec.validate()?;
-        let max_gain = MAX_GAIN_OVER_EI * case.structure.bending_stiffness;
-        if let Some(&chi) = spec.gain.iter().find(|c| c.abs() > max_gain) {
+        if let Some(&chi) = spec.gain.iter().find(|c| gain_refused(case, **c).is_some()) {
             return Err(OnsetError::Parameter {
                 argument: "gain",
                 what: "gain chi (N m^2)",
                 value: chi,
-                rule: format!(
-                    "|chi| <= {MAX_GAIN_OVER_EI} EI = {max_gain} N m^2 (EI the case's structure.bending_stiffness)"
-                ),
+                rule: gain_refused(case, chi).expect("refused above"),
             });
         }
         if self.speed > 0.0 && !(MIN_WAKE_PANELS..=MAX_WAKE_PANELS).contains(&self.wake_panels) {
