@@ -255,7 +255,7 @@ def measure_onset(
     successive peaks of its projection. With ``calibrate``, a run of each seeded mode without the feedback
     first measures its free decay, and the calibrated prediction is given beside the linear model's.
 
-    One to two CPU minutes a run at the paper's resolution (8 s), in parallel over the cores
+    About 11 CPU seconds a run of 8 s of the default case, in parallel over the cores
     (RAYON_NUM_THREADS); Ctrl-C takes effect once the runs end. Returns ``rows``, a dict of arrays with one
     entry per run with the feedback and mode of the model: ``eta``, ``tau_over_t1`` (as run), ``tau_steps``,
     ``seeded_mode``, ``mode`` (int, 1-based), ``measured_per_s`` (1/s), ``predicted_per_s`` (the model's

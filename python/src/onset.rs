@@ -151,9 +151,9 @@ fn windows<'py>(py: Python<'py>, chart: &OnsetChart) -> PyResult<Bound<'py, PyDi
 /// rate fitted to the successive peaks. With `calibrate`, a run of each seeded mode without the feedback
 /// first measures its free decay, and the calibrated prediction is given beside the linear model's.
 ///
-/// One to two CPU minutes a run at the paper's resolution (8 s), in parallel over the cores (rayon's pool,
-/// RAYON_NUM_THREADS); Ctrl-C takes effect once the runs end. Returns `rows`, a dict of arrays, one entry per run with the feedback and mode of the
-/// model: `eta`, `tau_over_t1` (as run), `tau_steps` (int), `seeded_mode`, `mode` (int, 1-based),
+/// About 11 CPU seconds a run of 8 s of the default case, in parallel over the cores (rayon's pool,
+/// RAYON_NUM_THREADS); Ctrl-C takes effect once the runs end. Returns `rows`, a dict of arrays, one entry
+/// per run with the feedback and mode of the model: `eta`, `tau_over_t1` (as run), `tau_steps` (int), `seeded_mode`, `mode` (int, 1-based),
 /// `measured_per_s` (1/s), `predicted_per_s` (the model's rightmost root of the mode, 1/s),
 /// `mean_v_par` (m/s, after max(1 s, 2 tau)), `predicted_wake_per_s` (with the wake's share about straight
 /// swimming at that speed, when above 0.01 m/s), `largest_tail_m`, `fitted_until_s`, `measured_hz`,

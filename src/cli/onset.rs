@@ -41,7 +41,8 @@ pub struct Args {
     pub force: bool,
     /// Also measure the growth rates on the nonlinear solver at these delays tau/T1 (comma separated): a
     /// few-second run from a small bend shaped like each seeded mode, for each damping, at the one gain
-    /// (measure.csv, passive.csv; one to two CPU minutes a run, in parallel over RAYON_NUM_THREADS).
+    /// (measure.csv, passive.csv; about 11 CPU seconds a run of 8 s of the default case, in parallel over
+    /// RAYON_NUM_THREADS).
     #[arg(long, value_delimiter = ',')]
     pub measure: Option<Vec<f64>>,
     /// Modes seeded by --measure, comma separated (1-based).
@@ -118,7 +119,7 @@ pub fn run_claimed(a: &Args, claim: impl FnOnce(&Case) -> Result<(), crate::io::
         Some(delays) => {
             if gain.len() != 1 {
                 bail!(
-                    "--measure with --gain {}: one gain at a time (its runs cost minutes each); allowed: a single --gain",
+                    "--measure with --gain {}: one gain at a time (measure.csv's rows are per damping, delay and mode); allowed: a single --gain",
                     gain.iter().map(|g| g.to_string()).collect::<Vec<_>>().join(",")
                 );
             }
