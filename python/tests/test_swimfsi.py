@@ -446,7 +446,7 @@ def test_onset_defaults_are_the_clis_and_bad_values_raise(cli, tmp_path):
         swimfsi.onset(swimfsi.Case({"actuation.kind": "heave"}))
     with pytest.raises(TypeError, match="gain: a sequence of numbers"):
         swimfsi.onset(gain="7.5")
-    with pytest.raises(ValueError, match="gain = 1000000000: allowed: .chi. <= 1000 EI"):
+    with pytest.raises(ValueError, match="gain = 1000000000: allowed: finite, .chi. <= 1000 EI"):
         swimfsi.onset(gain=[1e9])
     with pytest.raises(ValueError, match="1000001 points"):
         swimfsi.onset(tau_over_t1=np.arange(1_000_001) * 1e-4)
