@@ -220,6 +220,7 @@ def onset(
     modes: int = 4,
     speed: float = 0.0,
     wake_panels: int = 100,
+    calibrate: bool = False,
 ) -> dict[str, Any]:
     """Linear stability of the straight body under the delayed curvature feedback, as ``swimfsi onset``: for
     each damping eta (s), gain chi (N m^2) and delay tau/T1 (rounded to whole time steps as a run rounds
@@ -236,8 +237,12 @@ def onset(
     where no root was found; ``windows``, the tau/T1 intervals where each mode is unstable or leads (kind
     "unstable", "leading", "unstable_wake", "leading_wake"), a dict of arrays ``eta``, ``chi``, ``kind``,
     ``mode``, ``from_tau_over_t1``, ``to_tau_over_t1``, ``peak_growth_rate_per_s``,
-    ``peak_at_tau_over_t1``; ``speed`` and ``wall_seconds``. ValueError names the argument, the value and the
-    rule (a heave case is refused)."""
+    ``peak_at_tau_over_t1``; ``speed`` and ``wall_seconds``. With ``calibrate``, the model takes the solver's own
+    fluid loading at rest: a free-decay run of each mode at each damping first (8 s each, about 11 CPU
+    seconds for the default case), its measured rate and frequency in the mode's row (``calibration``:
+    ``eta``, ``mode``, ``growth_per_s``, ``frequency_hz``, ``predicted_per_s``, ``predicted_hz``, NaN where not
+    fitted; None without). ValueError names the argument, the value and the rule (a heave case is refused;
+    with ``calibrate``, an under-resolved one)."""
 
 def measure_onset(
     tau_over_t1: Union[Sequence[float], npt.ArrayLike],

@@ -621,28 +621,20 @@ fn reproduce_onset_charts_the_papers_grid_and_rewrites_only_its_own_files() {
     );
 }
 
+/// A 6-element body with a short window: the onset runs in a few CPU seconds.
+const SMALL_BODY: &str = "[structure]\nelements = 6\n[analysis]\nwindow_steps = 40\n";
+
+/// `onset CASE --out o` on the 6-element body over tau/T1 = 0.6, 0.65, 0.7, then `extra`.
+fn small_onset<'a>(extra: &[&'a str]) -> Vec<&'a str> {
+    let chart = ["onset", "c.toml", "--out", "o", "--tau-over-t1", "0.6:0.7:0.05"];
+    [&chart[..], extra].concat()
+}
+
 #[test]
 fn onset_measure_writes_its_runs_beside_the_chart() {
     let d = scratch("onset-measure");
-    write(
-        &d,
-        "c.toml",
-        "[structure]\nelements = 6\n[analysis]\nwindow_steps = 40\n",
-    );
-    let args = [
-        "onset",
-        "c.toml",
-        "--out",
-        "o",
-        "--tau-over-t1",
-        "0.6:0.7:0.05",
-        "--measure",
-        "0.63",
-        "--measure-modes",
-        "1",
-        "--measure-duration",
-        "2.5",
-    ];
+    write(&d, "c.toml", SMALL_BODY);
+    let args = small_onset(&["--measure", "0.63", "--measure-modes", "1", "--measure-duration", "2.5"]);
     let o = swimfsi(&d, &args);
     assert!(o.status.success(), "{}", stderr(&o));
     let rows = |f: &str| std::fs::read_to_string(d.join("o").join(f)).unwrap().lines().count() - 1;
@@ -685,4 +677,34 @@ fn onset_measure_refusals_name_the_option_before_any_work() {
         );
         assert!(!d.join("o").exists(), "{args:?}");
     }
+}
+
+/// `onset --calibrate` runs a free decay of each mode, writes them to calibration.csv and into onset.json,
+/// and charts with them (its mode-1 rates differ from the chart without); a rerun with `--force` and without
+/// `--calibrate` removes calibration.csv, so no stale calibration sits beside a chart that did not use it.
+#[test]
+fn onset_calibrate_charts_with_the_free_decays_and_force_clears_them() {
+    let d = scratch("onset-calibrate");
+    write(&d, "c.toml", SMALL_BODY);
+    let o = swimfsi(&d, &small_onset(&["--modes", "2", "--calibrate"]));
+    assert!(o.status.success(), "{}", stderr(&o));
+    let read = |f: &str| std::fs::read_to_string(d.join("o").join(f)).unwrap();
+    let calibration = read("calibration.csv");
+    assert_eq!(calibration.lines().count(), 3, "{calibration}");
+    assert!(
+        calibration.lines().skip(1).all(|l| !l.contains(",,")),
+        "a mode not fitted: {calibration}"
+    );
+    let json: serde_json::Value = serde_json::from_str(&read("onset.json")).unwrap();
+    assert_eq!(
+        json["model"]["calibration"]["passive"].as_array().map(|p| p.len()),
+        Some(2)
+    );
+    let calibrated = read("onset.csv");
+    let o = swimfsi(&d, &small_onset(&["--modes", "2", "--force"]));
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(!d.join("o/calibration.csv").exists());
+    let json: serde_json::Value = serde_json::from_str(&read("onset.json")).unwrap();
+    assert!(json["model"]["calibration"].is_null());
+    assert_ne!(read("onset.csv"), calibrated);
 }

@@ -612,3 +612,68 @@ fn a_measurement_refuses_each_bad_value_by_its_field() {
     coarse.numerics.allow_under_resolved = true;
     good.check(&coarse).unwrap();
 }
+
+/// A calibration that measured the model's own loading (each mode's gain-0 root) leaves the chart as it
+/// is; one that measured a different loading moves each mode's root to the calibrated delayed oscillator of
+/// that mode ([`calibrated_root`], the formula `onset --measure` compares with the runs), and leaves a mode it
+/// did not fit as the model has it.
+#[test]
+fn a_calibrated_chart_is_the_model_with_each_modes_measured_loading() {
+    use swimfsi::onset::calibration::Calibration;
+    use swimfsi::onset::measure::{Passive, calibrated_root};
+    let case = swimfsi::Case::default();
+    let model = LinearModel::from_case(&case, 3).unwrap();
+    let (eta, chi, tau) = (0.005, 7.5, 0.58875);
+    let passive = |shift: f64, fitted: usize| -> Vec<Passive> {
+        let free = model.system(eta, 0.0, 0.0).rightmost_per_mode().unwrap();
+        (0..3)
+            .map(|n| {
+                let r = free[n].unwrap();
+                Passive {
+                    eta,
+                    mode: n + 1,
+                    growth_rate_per_s: (n < fitted).then(|| r.growth_rate() * (1.0 + shift)),
+                    frequency_hz: (n < fitted).then(|| r.frequency_hz() * (1.0 + shift)),
+                    predicted: Some((r.growth_rate(), r.frequency_hz())),
+                }
+            })
+            .collect()
+    };
+    let plain = model.system(eta, chi, tau).rightmost_per_mode().unwrap();
+    let mut same = model.clone();
+    same.calibration = Some(Calibration {
+        passive: passive(0.0, 3),
+    });
+    let roots = same.system(eta, chi, tau).rightmost_per_mode().unwrap();
+    for (r, p) in roots.iter().zip(&plain) {
+        let (r, p) = (r.unwrap().lambda, p.unwrap().lambda);
+        assert!((r - p).norm() < 1e-9 * p.norm(), "{r} against {p}");
+    }
+    // The solver's loading: 5% higher frequencies and rates, modes 1 and 2 fitted, mode 3 not.
+    let mut shifted = model.clone();
+    let measured = passive(0.05, 2);
+    shifted.calibration = Some(Calibration {
+        passive: measured.clone(),
+    });
+    let roots = shifted.system(eta, chi, tau).rightmost_per_mode().unwrap();
+    for n in 0..2 {
+        let (sigma, f) = (
+            measured[n].growth_rate_per_s.unwrap(),
+            measured[n].frequency_hz.unwrap(),
+        );
+        let expected = calibrated_root(&model.system(eta, chi, tau), n, f, sigma).unwrap();
+        let r = roots[n].unwrap().lambda;
+        assert!(
+            (r - expected).norm() < 1e-6 * expected.norm(),
+            "mode {}: {r} against {expected}",
+            n + 1
+        );
+        assert!(
+            (r - plain[n].unwrap().lambda).norm() > 1e-3,
+            "mode {} did not move",
+            n + 1
+        );
+    }
+    let (r, p) = (roots[2].unwrap().lambda, plain[2].unwrap().lambda);
+    assert!((r - p).norm() < 1e-6 * p.norm(), "mode 3 moved: {r} against {p}");
+}

@@ -29,10 +29,14 @@ use swimfsi::onset::{OnsetChart, OnsetError, OnsetRequest, OnsetRow};
 /// no root was found; `windows`, the tau/T1 intervals where each mode is unstable or leads (kind
 /// "unstable", "leading", "unstable_wake", "leading_wake"), a dict of arrays `eta`, `chi`, `kind`, `mode`,
 /// `from_tau_over_t1`, `to_tau_over_t1`, `peak_growth_rate_per_s`, `peak_at_tau_over_t1`; `speed` and
-/// `wall_seconds`. ValueError names the bad value and the rule (a heave case is refused).
+/// `wall_seconds`. With `calibrate`, the model takes the solver's own fluid loading at rest: a free-decay
+/// run of each mode at each damping first (8 s each, about 11 CPU seconds for the default case), its
+/// measured rate and frequency in the mode's row (`calibration`: `eta`, `mode`, `growth_per_s`,
+/// `frequency_hz`, `predicted_per_s`, `predicted_hz`, NaN where not fitted; None without). ValueError
+/// names the bad value and the rule (a heave case is refused; with `calibrate`, an under-resolved one).
 #[pyfunction]
 #[pyo3(signature = (case = None, tau_over_t1 = None, gain = None, damping = None, modes = DEFAULT_MODES,
-    speed = 0.0, wake_panels = DEFAULT_WAKE_PANELS))]
+    speed = 0.0, wake_panels = DEFAULT_WAKE_PANELS, calibrate = false))]
 #[allow(clippy::too_many_arguments)]
 pub fn onset(
     py: Python<'_>,
@@ -43,6 +47,7 @@ pub fn onset(
     modes: usize,
     speed: f64,
     wake_panels: usize,
+    calibrate: bool,
 ) -> PyResult<Py<PyDict>> {
     let case = case.map_or_else(Case::default, |c| c.inner);
     let defaults = OnsetRequest::of_case_defaults();
@@ -56,6 +61,7 @@ pub fn onset(
         modes,
         speed,
         wake_panels,
+        calibrate,
     };
     let start = std::time::Instant::now();
     let (model, _, chart) = py.detach(|| request.chart(&case)).map_err(|e| match e {
@@ -71,6 +77,7 @@ pub fn onset(
             "wake_panels = {wake_panels}: allowed: {MIN_WAKE_PANELS} to {MAX_WAKE_PANELS} (with a speed above 0)"
         )),
         OnsetError::Heave
+        | OnsetError::UnderResolved(_)
         | OnsetError::Parameter { .. }
         | OnsetError::NoValues { .. }
         | OnsetError::TooManyPoints { .. } => PyValueError::new_err(e.to_string()),
@@ -113,6 +120,10 @@ pub fn onset(
         out.set_item(name, values.into_pyarray(py))?;
     }
     out.set_item("windows", windows(py, &chart)?)?;
+    match &model.calibration {
+        Some(c) => out.set_item("calibration", passive_rows(py, &c.passive)?)?,
+        None => out.set_item("calibration", py.None())?,
+    }
     out.set_item("speed", spec.speed)?;
     out.set_item("wall_seconds", wall_seconds)?;
     Ok(out.unbind())

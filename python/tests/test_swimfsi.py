@@ -504,3 +504,20 @@ def test_measure_onset_refuses_bad_values():
     for kwargs, message in refusals:
         with pytest.raises(ValueError, match=re.escape(message)):
             swimfsi.measure_onset(**kwargs)
+
+
+def test_a_calibrated_onset_equals_the_cli_and_refuses_an_under_resolved_case(cli, tmp_path):
+    case = swimfsi.Case({"structure.elements": 6, "analysis.window_steps": 40})
+    case_file = tmp_path / "c.toml"
+    case_file.write_text(case.to_toml())
+    args = ["--tau-over-t1", "0.6:0.7:0.05", "--modes", "2", "--calibrate"]
+    subprocess.run([str(cli), "onset", str(case_file), "--out", str(tmp_path / "o"), *args], check=True, capture_output=True)
+    chart = swimfsi.onset(case, tau_over_t1=[0.6, 0.65, 0.7], modes=2, calibrate=True)
+    header, rows = read_csv(tmp_path / "o" / "onset.csv")
+    assert np.array_equal(rows[header.index("growth_rate_per_s")], chart["growth_rate_per_s"].ravel(), equal_nan=True)
+    header, table = read_csv(tmp_path / "o" / "calibration.csv")
+    for name in header:
+        assert np.allclose(table[header.index(name)], chart["calibration"][name], rtol=0, atol=5e-7), name
+    assert swimfsi.onset(case, tau_over_t1=[0.6])["calibration"] is None
+    with pytest.raises(ValueError, match=re.escape("numerics.dt = 0.025 s")):
+        swimfsi.onset(swimfsi.Case(COARSE), calibrate=True)

@@ -54,6 +54,11 @@ pub struct Args {
     /// Skip --measure's free-decay runs (gain 0) and their calibrated prediction.
     #[arg(long)]
     pub no_calibration: bool,
+    /// Chart with the solver's own fluid loading at rest: first a free-decay run of each mode at each damping
+    /// (8 s each, about 11 CPU seconds for the default case, in parallel over RAYON_NUM_THREADS), its
+    /// measured rate and frequency put into the mode's row of the model (calibration.csv).
+    #[arg(long)]
+    pub calibrate: bool,
 }
 
 /// Parses FROM:TO:STEP into the grid of [`TauGrid::delays`], the errors naming the option.
@@ -89,8 +94,9 @@ pub fn run_claimed(a: &Args, claim: impl FnOnce(&Case) -> Result<(), crate::io::
         modes: a.modes,
         speed: a.speed,
         wake_panels: a.wake_panels,
+        calibrate: a.calibrate,
     };
-    let (spec, model) = request.prepare(&case).map_err(|e| match e {
+    let (spec, mut model) = request.prepare(&case).map_err(|e| match e {
         OnsetError::Modes { available, .. } => {
             anyhow::anyhow!(
                 "--modes {}: allowed: 1..={available} (the case's bending modes)",
@@ -159,6 +165,16 @@ pub fn run_claimed(a: &Args, claim: impl FnOnce(&Case) -> Result<(), crate::io::
     };
     claim(&case)?;
 
+    if a.calibrate {
+        eprintln!(
+            "calibrating on the nonlinear solver: {} free-decay runs of {} s ...",
+            spec.damping.len() * model.modes(),
+            crate::onset::calibration::DURATION_S
+        );
+    }
+    let start = std::time::Instant::now();
+    request.calibrate(&case, &spec, &mut model)?;
+    let calibration_seconds = start.elapsed().as_secs_f64();
     let start = std::time::Instant::now();
     let wake = request.wake_table(&case, &model);
     let chart = OnsetChart::compute(&model, &spec, wake.as_ref())?;
@@ -194,6 +210,7 @@ pub fn run_claimed(a: &Args, claim: impl FnOnce(&Case) -> Result<(), crate::io::
                        element active-moment work) projected on them; rightmost roots by Newton on the \
                        characteristic branches; the wake's share (at speed > 0) from a frequency-domain \
                        lumped-vortex panel model with a planar wake, by p-k iteration; no friction drag, linear",
+            "calibration": &model.calibration,
         },
         "case_point": {
             "eta": eta, "chi": chi, "tau_steps": case_steps, "tau_s": tau, "tau_over_t1": tau / t1,
@@ -209,8 +226,29 @@ pub fn run_claimed(a: &Args, claim: impl FnOnce(&Case) -> Result<(), crate::io::
             }).collect::<Vec<_>>(),
         },
         "chart_seconds": chart_seconds,
+        "calibration_seconds": calibration_seconds,
     });
     let pictures = write_onset(&chart, json, &a.out)?;
+    if let Some(c) = &model.calibration {
+        let text = crate::onset::measure::passive_csv(&c.passive);
+        crate::io::write_atomic(&a.out.join("calibration.csv"), text.as_bytes())?;
+        println!(
+            "calibrated in {calibration_seconds:.0} s -> {}/calibration.csv; measured (model) per mode, 1/s at Hz:",
+            a.out.display()
+        );
+        let f = |v: Option<f64>| v.map_or("not fitted".to_string(), |v| format!("{v:+.4}"));
+        for p in &c.passive {
+            println!(
+                "  eta = {} s, mode {}: {} at {} ({} at {})",
+                p.eta,
+                p.mode,
+                f(p.growth_rate_per_s),
+                f(p.frequency_hz),
+                f(p.predicted.map(|p| p.0)),
+                f(p.predicted.map(|p| p.1))
+            );
+        }
+    }
     println!(
         "fluid-loaded modes: {} Hz; feedback projection G EI / omega^2 - 1 up to {:.1e}, off-diagonal {:.1e} \
          (modes {} and {}): solved mode by mode",

@@ -152,6 +152,7 @@ pub fn owned_files(command: &str) -> &'static [&'static str] {
             "onset.json",
             "measure.csv",
             "passive.csv",
+            "calibration.csv",
             "plots",
         ],
         _ => &[],

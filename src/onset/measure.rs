@@ -323,8 +323,37 @@ pub fn calibrated_root(sys: &ModalDde, n: usize, f: f64, sigma: f64) -> Option<C
     scalar_roots(delta, -2.0 * sigma, b, sys.tau).first().copied()
 }
 
+/// How far (relative) a free decay's fitted frequency may lie from the model's and still be the mode's:
+/// the solver's modes 1 and 2 ring 3-5% above the model (docs/onset.md); a fit further off is of what leaks
+/// from the other modes once the mode itself has decayed (the default case's mode 3 at eta = 0.01 s, decaying
+/// at 9 1/s, fitted 1.99 Hz against 6.62 from 1 s on).
+pub const FREE_DECAY_FREQUENCY_TOLERANCE: f64 = 0.25;
+
+/// The free decay of mode `seed` (1-based) in `run` (a run without the feedback at damping `eta`, s): its
+/// rate and frequency fitted to the peaks after 1 s or two of the model's periods, whichever is sooner,
+/// beside `model`'s root of the mode at gain 0; not fitted (None) where the fitted frequency is more than
+/// [`FREE_DECAY_FREQUENCY_TOLERANCE`] from the model's.
+pub fn free_decay(run: &SeededRun, model: &LinearModel, eta: f64, seed: usize) -> Result<Passive, OnsetError> {
+    let xi = &run.xi[seed - 1];
+    let free = model.system(eta, 0.0, 0.0).rightmost_per_mode()?;
+    let predicted = free[seed - 1].map(|r| (r.growth_rate(), r.frequency_hz()));
+    let from = predicted.map_or(1.0, |(_, f)| (2.0 / f).min(1.0));
+    let frequency = peak_frequency(&run.t, xi, from, run.until_s);
+    let the_modes = match (frequency, predicted) {
+        (Some(f), Some((_, model_f))) => (f / model_f - 1.0).abs() <= FREE_DECAY_FREQUENCY_TOLERANCE,
+        _ => true,
+    };
+    Ok(Passive {
+        eta,
+        mode: seed,
+        growth_rate_per_s: peak_growth(&run.t, xi, from, run.until_s).filter(|_| the_modes),
+        frequency_hz: frequency.filter(|_| the_modes),
+        predicted,
+    })
+}
+
 /// A seeded mode's free decay in the solver (no feedback).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct Passive {
     /// Kelvin–Voigt coefficient of the run (s).
     pub eta: f64,
@@ -410,23 +439,29 @@ impl Measurement {
         text
     }
 
-    /// passive.csv: one row per free decay, header `eta,mode,growth_per_s,frequency_hz,predicted_per_s,predicted_hz`.
+    /// passive.csv: [`passive_csv`] of the free decays.
     pub fn passive_csv(&self) -> String {
-        let f = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v:.6}"));
-        let mut text = String::from("eta,mode,growth_per_s,frequency_hz,predicted_per_s,predicted_hz\n");
-        for p in &self.passive {
-            text.push_str(&format!(
-                "{},{},{},{},{},{}\n",
-                p.eta,
-                p.mode,
-                f(p.growth_rate_per_s),
-                f(p.frequency_hz),
-                f(p.predicted.map(|p| p.0)),
-                f(p.predicted.map(|p| p.1)),
-            ));
-        }
-        text
+        passive_csv(&self.passive)
     }
+}
+
+/// One row per free decay, header `eta,mode,growth_per_s,frequency_hz,predicted_per_s,predicted_hz` (empty
+/// where not fitted).
+pub fn passive_csv(passive: &[Passive]) -> String {
+    let f = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v:.6}"));
+    let mut text = String::from("eta,mode,growth_per_s,frequency_hz,predicted_per_s,predicted_hz\n");
+    for p in passive {
+        text.push_str(&format!(
+            "{},{},{},{},{},{}\n",
+            p.eta,
+            p.mode,
+            f(p.growth_rate_per_s),
+            f(p.frequency_hz),
+            f(p.predicted.map(|p| p.0)),
+            f(p.predicted.map(|p| p.1)),
+        ));
+    }
+    text
 }
 
 /// Runs every (eta, seeded mode, delay) of `spec` on `case` (its gain; its time step, which rounds the
@@ -467,15 +502,7 @@ pub fn measure(case: &Case, spec: &MeasureSpec) -> Result<Measurement, MeasureEr
     for ((eta, seed, steps), run) in jobs.iter().copied().zip(runs) {
         let run = run?;
         let Some(steps) = steps else {
-            let xi = &run.xi[seed - 1];
-            let free = model.system(eta, 0.0, 0.0).rightmost_per_mode()?;
-            passive.push(Passive {
-                eta,
-                mode: seed,
-                growth_rate_per_s: peak_growth(&run.t, xi, 1.0, run.until_s),
-                frequency_hz: peak_frequency(&run.t, xi, 1.0, run.until_s),
-                predicted: free[seed - 1].map(|r| (r.growth_rate(), r.frequency_hz())),
-            });
+            passive.push(free_decay(&run, &model, eta, seed)?);
             continue;
         };
         let tau = steps as f64 * dt;

@@ -12,6 +12,9 @@
 //! - [`OnsetChart`] ([`chart`]): the rightmost root of each mode over a grid of eta, chi and tau/T1, the delay
 //!   rounded to whole time steps as a run rounds it, and the tau/T1 windows where each mode is unstable and
 //!   where a mode other than the first grows fastest.
+//! - [`calibration::Calibration`]: the solver's own fluid loading at rest, measured by a free decay of each
+//!   mode, put into the model in place of the straight body's added mass; [`measure`]: the growth rates
+//!   measured on the nonlinear solver beside the predictions.
 //!
 //! This is the paper's Eq. 8 (§3.4) once per mode, with the coefficients of the case's discretisation
 //! instead of one fitted oscillator. It leaves out the wake (the circulation shed at the trailing edge and
@@ -19,6 +22,7 @@
 //! it predicts where and in which mode the straight body becomes unstable and how fast a small bend grows,
 //! not the amplitude or the speed it swims at.
 
+pub mod calibration;
 pub mod chart;
 pub mod measure;
 pub mod model;
@@ -86,6 +90,12 @@ pub enum OnsetError {
         request::MAX_WAKE_PANELS
     )]
     WakePanels { panels: usize },
+    /// `calibrate` on a case whose runs would be under-resolved (its `numerics.allow_under_resolved` unset).
+    #[error("onset --calibrate: {0}")]
+    UnderResolved(String),
+    /// A free-decay run of the calibration failed.
+    #[error("onset --calibrate: a free-decay run failed: {0}")]
+    Calibration(String),
     /// The case is the heave rig.
     #[error(
         "onset: actuation.kind = \"heave\": the onset analysis is of the free body under delayed feedback; allowed: \

@@ -50,6 +50,9 @@ pub struct LinearModel {
     pub bending_stiffness: f64,
     /// The measured departures from the continuum's uniform-beam projection.
     pub projection: ModalProjection,
+    /// The solver's own fluid loading at rest, if measured ([`super::calibration`]): [`Self::system`] puts
+    /// it into each mode's row. None from [`Self::from_case`].
+    pub calibration: Option<super::calibration::Calibration>,
 }
 
 /// How the case's discretised feedback and damping project on its modes, against the uniform continuum
@@ -169,6 +172,7 @@ impl LinearModel {
             mass,
             bending_stiffness: ei,
             projection,
+            calibration: None,
         })
     }
 
@@ -195,14 +199,18 @@ impl LinearModel {
     }
 
     /// The modal delay system at damping `eta` (s), gain `chi` (the case's units) and delay `tau` (s), the
-    /// measured off-diagonal terms included.
+    /// measured off-diagonal terms included, and the calibration's loading at `eta` if there is one.
     pub fn system(&self, eta: f64, chi: f64, tau: f64) -> super::ModalDde {
-        super::ModalDde {
+        let mut sys = super::ModalDde {
             stiffness: DMatrix::from_diagonal(&self.omega2),
             damping: &self.damping_per_eta * eta,
             feedback: &self.feedback_per_gain * chi,
             tau,
+        };
+        if let Some(c) = &self.calibration {
+            c.apply(&mut sys, eta);
         }
+        sys
     }
 
     /// The modal amplitudes xi = Phi^T (M + M_A) (q - q_rigid) of a deformation `dq` (3(N+1) DOFs, the

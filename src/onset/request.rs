@@ -2,6 +2,7 @@
 //! `swimfsi onset` and Python's `swimfsi.onset` take, checked against the case before any work, the case's
 //! own gain and damping where none are given.
 
+use super::calibration::Calibration;
 use super::wake::WakeTable;
 use super::{LinearModel, OnsetChart, OnsetError, OnsetSpec};
 use crate::Case;
@@ -95,6 +96,9 @@ pub struct OnsetRequest {
     pub speed: f64,
     /// Panels of the wake's model ([`MIN_WAKE_PANELS`] to [`MAX_WAKE_PANELS`]); used only at a speed above 0.
     pub wake_panels: usize,
+    /// Whether to chart with the solver's own fluid loading at rest ([`super::calibration`]): a free-decay
+    /// run of each mode at each damping first (about 11 CPU seconds each for the default case).
+    pub calibrate: bool,
 }
 
 /// Why the gain `chi` (N m^2) is refused for `case`'s charts and measurements (the rule in words), or None:
@@ -117,6 +121,7 @@ impl OnsetRequest {
             modes: DEFAULT_MODES,
             speed: 0.0,
             wake_panels: DEFAULT_WAKE_PANELS,
+            calibrate: false,
         }
     }
 
@@ -149,8 +154,24 @@ impl OnsetRequest {
                 panels: self.wake_panels,
             });
         }
+        if self.calibrate
+            && let Err(e) = crate::run::refuse_under_resolved(case)
+        {
+            return Err(OnsetError::UnderResolved(e.to_string()));
+        }
         let model = LinearModel::from_case(case, self.modes)?;
         Ok((spec, model))
+    }
+
+    /// With [`Self::calibrate`], measures the solver's loading at the spec's dampings and puts it into
+    /// `model` ([`Calibration::measure`]); without it, nothing.
+    pub fn calibrate(&self, case: &Case, spec: &OnsetSpec, model: &mut LinearModel) -> Result<(), OnsetError> {
+        if self.calibrate {
+            let c =
+                Calibration::measure(case, model, &spec.damping).map_err(|e| OnsetError::Calibration(e.to_string()))?;
+            model.calibration = Some(c);
+        }
+        Ok(())
     }
 
     /// The wake's share at the request's speed, None at rest ([`LinearModel::wake_table`]).
@@ -158,10 +179,11 @@ impl OnsetRequest {
         (self.speed > 0.0).then(|| model.wake_table(case, self.speed, self.wake_panels))
     }
 
-    /// [`Self::prepare`], then the chart ([`OnsetChart::compute`]) with the wake's share of
-    /// [`Self::wake_table`]: the model, the wake's table and the chart.
+    /// [`Self::prepare`] and [`Self::calibrate`], then the chart ([`OnsetChart::compute`]) with the wake's
+    /// share of [`Self::wake_table`]: the model (with its calibration), the wake's table and the chart.
     pub fn chart(&self, case: &Case) -> Result<(LinearModel, Option<WakeTable>, OnsetChart), OnsetError> {
-        let (spec, model) = self.prepare(case)?;
+        let (spec, mut model) = self.prepare(case)?;
+        self.calibrate(case, &spec, &mut model)?;
         let wake = self.wake_table(case, &model);
         let chart = OnsetChart::compute(&model, &spec, wake.as_ref())?;
         Ok((model, wake, chart))
