@@ -677,3 +677,37 @@ fn a_calibrated_chart_is_the_model_with_each_modes_measured_loading() {
     let (r, p) = (roots[2].unwrap().lambda, plain[2].unwrap().lambda);
     assert!((r - p).norm() < 1e-6 * p.norm(), "mode 3 moved: {r} against {p}");
 }
+
+/// The matrix pencil recovers the two components of a beating signal, e^(0.217 t) cos(2 pi 3.54 t) +
+/// 0.8 e^(0.104 t) cos(2 pi 3.00 t + 1), to round-off, where the peak fit returns one rate that is neither;
+/// and the one component of a single damped oscillation.
+#[test]
+fn the_pencil_separates_two_beating_components() {
+    use swimfsi::onset::measure::{peak_growth, pencil_roots};
+    let dt = 0.00125;
+    let t: Vec<f64> = (0..6400).map(|k| k as f64 * dt).collect();
+    let (a, b) = (
+        Complex::new(0.217, 2.0 * PI * 3.54),
+        Complex::new(0.104, 2.0 * PI * 3.00),
+    );
+    let xi: Vec<f64> = t
+        .iter()
+        .map(|&t| (a * t).exp().re + 0.8 * ((b * t).exp() * Complex::from_polar(1.0, 1.0)).re)
+        .collect();
+    let roots = pencil_roots(&t, &xi, 1.0, 8.0, 10, 4);
+    assert_eq!(roots.len(), 4);
+    let upper: Vec<_> = roots.iter().filter(|z| z.im > 0.0).collect();
+    assert_eq!(upper.len(), 2, "{roots:?}");
+    for (z, expected) in upper.iter().zip([a, b]) {
+        assert!((*z - expected).norm() < 1e-8, "{z} against {expected}");
+    }
+    let one = peak_growth(&t, &xi, 1.0, 8.0).unwrap();
+    assert!((one - a.re).abs() > 0.01 && (one - b.re).abs() > 0.01, "{one}");
+    let single: Vec<f64> = t
+        .iter()
+        .map(|&t| (-1.1 * t).exp() * (2.0 * PI * 3.3 * t).cos())
+        .collect();
+    let roots = pencil_roots(&t, &single, 0.5, 5.0, 10, 2);
+    let expected = Complex::new(-1.1, 2.0 * PI * 3.3);
+    assert!(roots.iter().any(|z| (z - expected).norm() < 1e-8), "{roots:?}");
+}

@@ -22,7 +22,7 @@ use super::{LinearModel, ModalDde, OnsetError, delay_steps_of, scalar_roots};
 use crate::Case;
 use crate::actuation::{ActuatorState, SplineCurvature};
 use crate::sim::{SimError, Simulation, StateError};
-use nalgebra::{Complex, DVector};
+use nalgebra::{Complex, DMatrix, DVector};
 use rayon::prelude::*;
 use std::f64::consts::PI;
 
@@ -311,6 +311,41 @@ pub fn peak_frequency(t: &[f64], xi: &[f64], from: f64, until: f64) -> Option<f6
     let pts = peaks(t, xi, from, until);
     let (first, last) = (pts.first()?, pts.last()?);
     (pts.len() >= 4).then(|| (pts.len() - 1) as f64 / (2.0 * (last.0 - first.0)))
+}
+
+/// The `count` exponentials lambda (1/s) of a sum sum_k c_k e^(lambda_k t) that best fit `xi`, sampled at
+/// times `t` (s, uniform) in [`from`, `until`] (s), every `stride`-th sample: the matrix pencil method (Hua &
+/// Sarkar 1990: the Hankel matrix of the samples, its `count` leading right singular vectors, the eigenvalues
+/// of the shifted pencil). A real oscillation is a conjugate pair, so two beating modes take `count = 4`.
+/// Unlike [`peak_growth`], which fits one rate to the peaks, it separates components of near growth and
+/// different frequency. Sorted by decreasing real part; empty with fewer than 3 `count` samples.
+pub fn pencil_roots(t: &[f64], xi: &[f64], from: f64, until: f64, stride: usize, count: usize) -> Vec<Complex<f64>> {
+    let samples: Vec<(f64, f64)> = (t.iter().zip(xi))
+        .filter(|p| *p.0 >= from && *p.0 <= until)
+        .step_by(stride.max(1))
+        .map(|(t, x)| (*t, *x))
+        .collect();
+    let n = samples.len();
+    if count == 0 || n < 3 * count {
+        return Vec::new();
+    }
+    let dt = (samples[n - 1].0 - samples[0].0) / (n - 1) as f64;
+    // The pencil parameter between n/3 and n/2 is the least sensitive to noise (Hua & Sarkar).
+    let l = n / 3;
+    let hankel = DMatrix::from_fn(n - l, l + 1, |i, j| samples[i + j].1);
+    let svd = hankel.svd(false, true);
+    let Some(v_t) = svd.v_t else {
+        return Vec::new();
+    };
+    // The singular values come sorted, largest first: the leading rows of V^T span the signal.
+    let v = v_t.rows(0, count).transpose();
+    let (v1, v2) = (v.rows(0, l).clone_owned(), v.rows(1, l).clone_owned());
+    let Ok(pinv) = v1.pseudo_inverse(1e-12) else {
+        return Vec::new();
+    };
+    let mut roots: Vec<Complex<f64>> = (pinv * v2).complex_eigenvalues().iter().map(|z| z.ln() / dt).collect();
+    roots.sort_by(|a, b| b.re.total_cmp(&a.re));
+    roots
 }
 
 /// Mode `n`'s (0-based) rightmost root of `sys` with the fluid loading a free-decay run measured: decay rate
