@@ -6,13 +6,13 @@
 //! `cargo run --release --example beating_modes [CASE.toml]` (four runs of 8 s, in parallel over
 //! RAYON_NUM_THREADS).
 use swimfsi::onset::calibration::{Calibration, DURATION_S};
-use swimfsi::onset::measure::{AMPLITUDE_M, LINEAR_LIMIT_M, peak_growth, pencil_roots, run_seeded};
+use swimfsi::onset::measure::{
+    AMPLITUDE_M, LINEAR_LIMIT_M, PENCIL_COMPONENTS, PENCIL_STRIDE, peak_growth, pencil_roots, run_seeded,
+};
 use swimfsi::onset::{LinearModel, delay_steps_of, scalar_roots};
 
 /// The delay (tau/T1) where the calibrated model has two mode-2 roots of nearly one growth.
 const TAU_OVER_T1: f64 = 1.4;
-/// Exponentials the pencil fits: the two roots' conjugate pairs and one pair for what leaks from the others.
-const COMPONENTS: usize = 6;
 
 fn main() -> anyhow::Result<()> {
     let mut case = match std::env::args().nth(1) {
@@ -38,10 +38,10 @@ fn main() -> anyhow::Result<()> {
         let from = 1f64.max(2.0 * tau);
         let xi = &run.xi[1];
         let show = |z: &nalgebra::Complex<f64>| format!("{:+.3} at {:.3}", z.re, z.im / (2.0 * std::f64::consts::PI));
-        let pencil: Vec<String> = pencil_roots(&run.t, xi, from, run.until_s, 8, COMPONENTS)
+        let pencil: Vec<String> = pencil_roots(&run.t, xi, from, run.until_s, PENCIL_STRIDE, PENCIL_COMPONENTS)
             .iter()
-            .filter(|z| z.im > 0.0)
-            .map(show)
+            .filter(|c| c.lambda.im > 0.0)
+            .map(|c| format!("{} (amplitude {:.2e})", show(&c.lambda), c.amplitude))
             .collect();
         let sys = model.system(eta, chi, tau);
         let (k, d, b) = (sys.stiffness[(1, 1)], sys.damping[(1, 1)], sys.feedback[(1, 1)]);
@@ -60,7 +60,7 @@ fn main() -> anyhow::Result<()> {
             "  peak fit (one rate): {}",
             peak.map_or("not fitted".into(), |r| format!("{r:+.3}"))
         );
-        println!("  pencil ({COMPONENTS} exponentials): {}", pencil.join("; "));
+        println!("  pencil ({PENCIL_COMPONENTS} exponentials): {}", pencil.join("; "));
         println!("  model's two rightmost roots: {}", model_roots.join("; "));
         println!("  calibrated: {}", calibrated_roots.join("; "));
     }

@@ -267,7 +267,8 @@ def measure_onset(
     rightmost root of the mode, 1/s), ``mean_v_par`` (m/s, after max(1 s, 2 tau)),
     ``predicted_wake_per_s`` (with the wake's share about straight swimming at that speed, when above
     0.01 m/s), ``largest_tail_m``, ``fitted_until_s``, ``measured_hz``, ``predicted_hz``,
-    ``calibrated_per_s``, ``calibrated_hz`` (the seeded mode's rows only), ``failure`` (str, empty unless the
-    run failed), NaN where not fitted; ``passive``, the free decays: ``eta``, ``mode``, ``growth_per_s``,
+    ``calibrated_per_s``, ``calibrated_hz``, ``pencil_per_s``, ``pencil_hz``, ``pencil2_per_s``,
+    ``pencil2_hz`` (the two leading components fitted together by the matrix pencil; the seeded mode's rows
+    only), ``failure`` (str, empty unless the run failed), NaN where not fitted; ``passive``, the free decays: ``eta``, ``mode``, ``growth_per_s``,
     ``frequency_hz``, ``predicted_per_s``, ``predicted_hz``; and ``wall_seconds``. ValueError names the
     argument, the value and the rule, before any run (a heave case and an under-resolved one are refused)."""

@@ -679,7 +679,7 @@ fn a_calibrated_chart_is_the_model_with_each_modes_measured_loading() {
 }
 
 /// The matrix pencil recovers the two components of a beating signal, e^(0.217 t) cos(2 pi 3.54 t) +
-/// 0.8 e^(0.104 t) cos(2 pi 3.00 t + 1), to round-off, where the peak fit returns one rate that is neither;
+/// 0.8 e^(0.104 t) cos(2 pi 3.00 t + 1), roots and amplitudes to round-off, where the peak fit returns one rate that is neither;
 /// and the one component of a single damped oscillation.
 #[test]
 fn the_pencil_separates_two_beating_components() {
@@ -694,12 +694,18 @@ fn the_pencil_separates_two_beating_components() {
         .iter()
         .map(|&t| (a * t).exp().re + 0.8 * ((b * t).exp() * Complex::from_polar(1.0, 1.0)).re)
         .collect();
-    let roots = pencil_roots(&t, &xi, 1.0, 8.0, 10, 4);
-    assert_eq!(roots.len(), 4);
-    let upper: Vec<_> = roots.iter().filter(|z| z.im > 0.0).collect();
-    assert_eq!(upper.len(), 2, "{roots:?}");
-    for (z, expected) in upper.iter().zip([a, b]) {
-        assert!((*z - expected).norm() < 1e-8, "{z} against {expected}");
+    let fit = pencil_roots(&t, &xi, 1.0, 8.0, 10, 4);
+    assert_eq!(fit.len(), 4);
+    let upper: Vec<_> = fit.iter().filter(|c| c.lambda.im > 0.0).collect();
+    assert_eq!(upper.len(), 2, "{fit:?}");
+    // Largest first: at t = 1 s the first component's amplitude is e^0.217, the second's 0.8 e^0.104.
+    for (c, (expected, amplitude)) in upper.iter().zip([(a, a.re.exp()), (b, 0.8 * b.re.exp())]) {
+        assert!((c.lambda - expected).norm() < 1e-8, "{} against {expected}", c.lambda);
+        assert!(
+            (c.amplitude - amplitude).abs() < 1e-8,
+            "{} against {amplitude}",
+            c.amplitude
+        );
     }
     let one = peak_growth(&t, &xi, 1.0, 8.0).unwrap();
     assert!((one - a.re).abs() > 0.01 && (one - b.re).abs() > 0.01, "{one}");
@@ -707,7 +713,7 @@ fn the_pencil_separates_two_beating_components() {
         .iter()
         .map(|&t| (-1.1 * t).exp() * (2.0 * PI * 3.3 * t).cos())
         .collect();
-    let roots = pencil_roots(&t, &single, 0.5, 5.0, 10, 2);
+    let fit = pencil_roots(&t, &single, 0.5, 5.0, 10, 2);
     let expected = Complex::new(-1.1, 2.0 * PI * 3.3);
-    assert!(roots.iter().any(|z| (z - expected).norm() < 1e-8), "{roots:?}");
+    assert!(fit.iter().any(|c| (c.lambda - expected).norm() < 1e-8), "{fit:?}");
 }

@@ -313,13 +313,23 @@ pub fn peak_frequency(t: &[f64], xi: &[f64], from: f64, until: f64) -> Option<f6
     (pts.len() >= 4).then(|| (pts.len() - 1) as f64 / (2.0 * (last.0 - first.0)))
 }
 
-/// The `count` exponentials lambda (1/s) of a sum sum_k c_k e^(lambda_k t) that best fit `xi`, sampled at
-/// times `t` (s, uniform) in [`from`, `until`] (s), every `stride`-th sample: the matrix pencil method (Hua &
-/// Sarkar 1990: the Hankel matrix of the samples, its `count` leading right singular vectors, the eigenvalues
-/// of the shifted pencil). A real oscillation is a conjugate pair, so two beating modes take `count = 4`.
-/// Unlike [`peak_growth`], which fits one rate to the peaks, it separates components of near growth and
-/// different frequency. Sorted by decreasing real part; empty with fewer than 3 `count` samples.
-pub fn pencil_roots(t: &[f64], xi: &[f64], from: f64, until: f64, stride: usize, count: usize) -> Vec<Complex<f64>> {
+/// One exponential of a [`pencil_roots`] fit: its root lambda (1/s) and its amplitude at the start of the
+/// interval (the signal's units; for a root off the real axis, that of the real oscillation it makes with
+/// its conjugate, 2 |c|).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PencilComponent {
+    pub lambda: Complex<f64>,
+    pub amplitude: f64,
+}
+
+/// The `count` exponentials of a sum sum_k c_k e^(lambda_k t) that best fit `xi`, sampled at times `t` (s,
+/// uniform) in [`from`, `until`] (s), every `stride`-th sample: the matrix pencil method (Hua & Sarkar
+/// 1990: the Hankel matrix of the samples, its `count` leading right singular vectors, the eigenvalues of
+/// the shifted pencil), the amplitudes c_k then by least squares. A real oscillation is a conjugate pair, so
+/// two beating modes take `count = 4`. Unlike [`peak_growth`], which fits one rate to the peaks, it
+/// separates components of near growth and different frequency. Sorted by decreasing amplitude; empty with
+/// fewer than 3 `count` samples.
+pub fn pencil_roots(t: &[f64], xi: &[f64], from: f64, until: f64, stride: usize, count: usize) -> Vec<PencilComponent> {
     let samples: Vec<(f64, f64)> = (t.iter().zip(xi))
         .filter(|p| *p.0 >= from && *p.0 <= until)
         .step_by(stride.max(1))
@@ -343,9 +353,39 @@ pub fn pencil_roots(t: &[f64], xi: &[f64], from: f64, until: f64, stride: usize,
     let Ok(pinv) = v1.pseudo_inverse(1e-12) else {
         return Vec::new();
     };
-    let mut roots: Vec<Complex<f64>> = (pinv * v2).complex_eigenvalues().iter().map(|z| z.ln() / dt).collect();
-    roots.sort_by(|a, b| b.re.total_cmp(&a.re));
-    roots
+    let z: Vec<Complex<f64>> = (pinv * v2).complex_eigenvalues().iter().copied().collect();
+    // c from the Vandermonde system sum_k c_k z_k^i = xi_i, i counted from the interval's start.
+    let vandermonde = DMatrix::from_fn(n, count, |i, k| z[k].powu(i as u32));
+    let y = DVector::from_fn(n, |i, _| Complex::new(samples[i].1, 0.0));
+    let Ok(solve) = vandermonde.pseudo_inverse(1e-12) else {
+        return Vec::new();
+    };
+    let c = solve * y;
+    let mut components: Vec<PencilComponent> = (z.iter().zip(c.iter()))
+        .map(|(z, c)| PencilComponent {
+            lambda: z.ln() / dt,
+            amplitude: if z.im.abs() > 0.0 { 2.0 * c.norm() } else { c.norm() },
+        })
+        .collect();
+    components.sort_by(|a, b| b.amplitude.total_cmp(&a.amplitude));
+    components
+}
+
+/// Exponentials of the pencil fit of `--measure`: two beating roots' conjugate pairs and one pair for what
+/// leaks from the other modes (`examples/beating_modes.rs` at tau/T1 = 1.4: docs/onset.md).
+pub const PENCIL_COMPONENTS: usize = 6;
+
+/// Every how many steps the pencil takes a sample: 10 ms at the paper's 1.25 ms step, five samples a period
+/// of mode 3.
+pub const PENCIL_STRIDE: usize = 8;
+
+/// The two largest oscillating components of `fit` (sorted by decreasing amplitude), as (growth rate 1/s,
+/// frequency Hz).
+fn leading_pair(fit: &[PencilComponent]) -> [Option<(f64, f64)>; 2] {
+    let mut upper = (fit.iter())
+        .filter(|c| c.lambda.im > 0.0)
+        .map(|c| (c.lambda.re, c.lambda.im / (2.0 * PI)));
+    [upper.next(), upper.next()]
 }
 
 /// Mode `n`'s (0-based) rightmost root of `sys` with the fluid loading a free-decay run measured: decay rate
@@ -428,6 +468,12 @@ pub struct MeasuredRow {
     pub predicted_hz: Option<f64>,
     /// Calibrated growth rate and frequency (1/s, Hz): the seeded mode's row only.
     pub calibrated: Option<(f64, f64)>,
+    /// The two largest oscillating components of the seeded mode's amplitude fitted together by the matrix
+    /// pencil ([`pencil_roots`], [`PENCIL_COMPONENTS`] exponentials over the peak fit's interval): growth rate
+    /// (1/s) and frequency (Hz) each, by decreasing amplitude at the interval's start; the seeded mode's row
+    /// only. Where two roots of
+    /// nearly one growth beat, these are both and the peak fit is neither.
+    pub pencil: [Option<(f64, f64)>; 2],
     /// Why the run stopped early, if it failed.
     pub failure: Option<String>,
 }
@@ -441,18 +487,18 @@ pub struct Measurement {
 
 impl Measurement {
     /// measure.csv: one row per run with the feedback and mode, header
-    /// `eta,tau_over_t1,tau_steps,seeded_mode,mode,measured_per_s,predicted_per_s,mean_v_par,predicted_wake_per_s,largest_tail_m,fitted_until_s,measured_hz,predicted_hz,calibrated_per_s,calibrated_hz,failure`
+    /// `eta,tau_over_t1,tau_steps,seeded_mode,mode,measured_per_s,predicted_per_s,mean_v_par,predicted_wake_per_s,largest_tail_m,fitted_until_s,measured_hz,predicted_hz,calibrated_per_s,calibrated_hz,pencil_per_s,pencil_hz,pencil2_per_s,pencil2_hz,failure`
     /// (empty where not fitted or not calibrated).
     pub fn csv(&self) -> String {
         let f = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v:.6}"));
         let mut text = String::from(
             "eta,tau_over_t1,tau_steps,seeded_mode,mode,measured_per_s,predicted_per_s,mean_v_par,\
              predicted_wake_per_s,largest_tail_m,fitted_until_s,measured_hz,predicted_hz,calibrated_per_s,\
-             calibrated_hz,failure\n",
+             calibrated_hz,pencil_per_s,pencil_hz,pencil2_per_s,pencil2_hz,failure\n",
         );
         for r in &self.rows {
             text.push_str(&format!(
-                "{},{:.6},{},{},{},{},{},{:.6},{},{:.6e},{},{},{},{},{},\"{}\"\n",
+                "{},{:.6},{},{},{},{},{},{:.6},{},{:.6e},{},{},{},{},{},{},{},{},{},\"{}\"\n",
                 r.eta,
                 r.tau_over_t1,
                 r.tau_steps,
@@ -468,6 +514,10 @@ impl Measurement {
                 f(r.predicted_hz),
                 f(r.calibrated.map(|c| c.0)),
                 f(r.calibrated.map(|c| c.1)),
+                f(r.pencil[0].map(|c| c.0)),
+                f(r.pencil[0].map(|c| c.1)),
+                f(r.pencil[1].map(|c| c.0)),
+                f(r.pencil[1].map(|c| c.1)),
                 r.failure.as_deref().unwrap_or("").replace('"', "'"),
             ));
         }
@@ -578,6 +628,17 @@ pub fn measure(case: &Case, spec: &MeasureSpec) -> Result<Measurement, MeasureEr
                 measured_hz: peak_frequency(&run.t, xi, from, run.until_s),
                 predicted_hz: dry[n].map(|r| r.frequency_hz()),
                 calibrated: (n + 1 == seed).then_some(calibrated).flatten(),
+                pencil: match n + 1 == seed {
+                    true => leading_pair(&pencil_roots(
+                        &run.t,
+                        xi,
+                        from,
+                        run.until_s,
+                        PENCIL_STRIDE,
+                        PENCIL_COMPONENTS,
+                    )),
+                    false => [None, None],
+                },
                 failure: run.failure.clone(),
             });
         }
