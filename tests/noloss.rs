@@ -681,7 +681,8 @@ fn onset_measure_refusals_name_the_option_before_any_work() {
 
 /// `onset --calibrate` runs a free decay of each mode, writes them to calibration.csv and into onset.json,
 /// and charts with them (its mode-1 rates differ from the chart without); a rerun with `--force` and without
-/// `--calibrate` removes calibration.csv, so no stale calibration sits beside a chart that did not use it.
+/// `--calibrate` removes calibration.csv, so no stale calibration sits beside a chart that did not use it; an
+/// under-resolved case is refused with `--calibrate`.
 #[test]
 fn onset_calibrate_charts_with_the_free_decays_and_force_clears_them() {
     let d = scratch("onset-calibrate");
@@ -707,4 +708,17 @@ fn onset_calibrate_charts_with_the_free_decays_and_force_clears_them() {
     let json: serde_json::Value = serde_json::from_str(&read("onset.json")).unwrap();
     assert!(json["model"]["calibration"].is_null());
     assert_ne!(read("onset.csv"), calibrated);
+    // An under-resolved case is refused before the runs, naming the key.
+    write(
+        &d,
+        "coarse.toml",
+        "[numerics]\ndt = 0.025\n[actuation.feedback]\ndelay = 0.6\n[analysis]\nwindow_steps = 40\n",
+    );
+    let o = swimfsi(&d, &["onset", "coarse.toml", "--out", "c", "--calibrate"]);
+    assert!(
+        !o.status.success() && stderr(&o).starts_with("error: onset --calibrate: numerics.dt = 0.025 s"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!d.join("c").exists());
 }

@@ -3,8 +3,11 @@
 //! [`crate::viz::onset`]. Every option is checked before any work starts.
 
 use crate::Case;
+use crate::onset::calibration::Calibration;
+use crate::onset::measure::{MeasureError, MeasureSpec};
 use crate::onset::request::{DEFAULT_MODES, DEFAULT_WAKE_PANELS, MAX_WAKE_PANELS, MIN_WAKE_PANELS};
-use crate::onset::{OnsetChart, OnsetError, OnsetRequest, TauGrid, delay_steps_of};
+use crate::onset::wake::WakeTable;
+use crate::onset::{LinearModel, OnsetChart, OnsetError, OnsetRequest, OnsetSpec, Root, TauGrid, delay_steps_of};
 use crate::viz::onset::write_onset;
 use anyhow::bail;
 use std::path::PathBuf;
@@ -96,72 +99,10 @@ pub fn run_claimed(a: &Args, claim: impl FnOnce(&Case) -> Result<(), crate::io::
         wake_panels: a.wake_panels,
         calibrate: a.calibrate,
     };
-    let (spec, mut model) = request.prepare(&case).map_err(|e| match e {
-        OnsetError::Modes { available, .. } => {
-            anyhow::anyhow!(
-                "--modes {}: allowed: 1..={available} (the case's bending modes)",
-                a.modes
-            )
-        }
-        OnsetError::WakePanels { .. } => anyhow::anyhow!(
-            "--wake-panels {}: allowed: {MIN_WAKE_PANELS} to {MAX_WAKE_PANELS} (with --speed above 0)",
-            a.wake_panels
-        ),
-        // The case's own dt and F1 are checked with the case; the others are options.
-        OnsetError::Parameter {
-            argument, value, rule, ..
-        } if !matches!(argument, "dt" | "first_natural_frequency") => {
-            anyhow::anyhow!("--{} {value}: allowed: {rule}", argument.replace('_', "-"))
-        }
-        refused @ (OnsetError::Heave
-        | OnsetError::Parameter { .. }
-        | OnsetError::NoValues { .. }
-        | OnsetError::TooManyPoints { .. }) => refused.into(),
-        other => anyhow::Error::from(other).context("the linear model of the straight body"),
-    })?;
-    let (gain, damping) = (&spec.gain, &spec.damping);
+    let (spec, mut model) = request.prepare(&case).map_err(|e| refusal(a, e))?;
     let measure = match &a.measure {
+        Some(delays) => Some(measure_spec(a, &case, &spec, delays)?),
         None => None,
-        Some(delays) => {
-            if gain.len() != 1 {
-                bail!(
-                    "--measure with --gain {}: one gain at a time (measure.csv's rows are per damping, delay and mode); allowed: a single --gain",
-                    gain.iter().map(|g| g.to_string()).collect::<Vec<_>>().join(",")
-                );
-            }
-            if let Some(m) = a.measure_modes.iter().find(|&&m| m > a.modes) {
-                bail!(
-                    "--measure-modes {m}: allowed: 1..={} (the --modes of the model)",
-                    a.modes
-                );
-            }
-            let spec = crate::onset::measure::MeasureSpec {
-                gain: Some(gain[0]),
-                damping: damping.clone(),
-                delays_over_t1: delays.clone(),
-                modes: a.measure_modes.clone(),
-                duration_s: a.measure_duration,
-                calibrate: !a.no_calibration,
-            };
-            spec.check(&case).map_err(|e| {
-                use crate::onset::measure::MeasureError;
-                let option = |argument: &str| match argument {
-                    "delays_over_t1" => "--measure",
-                    "modes" => "--measure-modes",
-                    "duration_s" => "--measure-duration",
-                    "gain" => "--gain",
-                    _ => "--damping",
-                };
-                match e {
-                    MeasureError::Parameter { argument, value, rule } => {
-                        anyhow::anyhow!("{} {value}: allowed: {rule}", option(argument))
-                    }
-                    MeasureError::NoValues { argument } => anyhow::anyhow!("{}: no value given", option(argument)),
-                    other => other.into(),
-                }
-            })?;
-            Some(spec)
-        }
     };
     claim(&case)?;
 
@@ -179,24 +120,7 @@ pub fn run_claimed(a: &Args, claim: impl FnOnce(&Case) -> Result<(), crate::io::
     let wake = request.wake_table(&case, &model);
     let chart = OnsetChart::compute(&model, &spec, wake.as_ref())?;
     let chart_seconds = start.elapsed().as_secs_f64();
-
-    // The case's own point: its eta, chi and delay (in the steps its run uses).
-    let (eta, chi) = (case.structure.damping, case.actuation.feedback.gain);
-    let case_steps = case.delay_steps().unwrap_or_else(|| {
-        delay_steps_of(
-            case.actuation.feedback.delay * case.analysis.first_natural_frequency,
-            case.analysis.first_natural_frequency,
-            case.numerics.dt,
-        )
-    });
-    let tau = case_steps as f64 * case.numerics.dt;
-    let case_sys = model.system(eta, chi, tau);
-    let case_roots = case_sys.rightmost_per_mode()?;
-    let case_wake = wake
-        .as_ref()
-        .map(|w| crate::onset::wake::rightmost_with_wake(&case_sys, w, &case_roots));
-    let t1 = 1.0 / case.analysis.first_natural_frequency;
-    let p = &model.projection;
+    let point = CasePoint::of(&case, &model, wake.as_ref())?;
     let json = serde_json::json!({
         "case": a.case.as_ref().map_or("(default)".to_string(), |c| c.display().to_string()),
         "spec": &spec,
@@ -204,7 +128,7 @@ pub fn run_claimed(a: &Args, claim: impl FnOnce(&Case) -> Result<(), crate::io::
             "modes": model.modes(),
             "frequencies_hz": &model.frequencies_hz,
             "bending_stiffness": model.bending_stiffness,
-            "projection": p,
+            "projection": &model.projection,
             "method": "fluid-loaded modes of the case's discretisation (added mass of the straight body); \
                        Kelvin-Voigt damping and the feedback's generalised force (natural-spline curvature, \
                        element active-moment work) projected on them; rightmost roots by Newton on the \
@@ -212,10 +136,145 @@ pub fn run_claimed(a: &Args, claim: impl FnOnce(&Case) -> Result<(), crate::io::
                        lumped-vortex panel model with a planar wake, by p-k iteration; no friction drag, linear",
             "calibration": &model.calibration,
         },
-        "case_point": {
-            "eta": eta, "chi": chi, "tau_steps": case_steps, "tau_s": tau, "tau_over_t1": tau / t1,
-            "modes": case_roots.iter().enumerate().map(|(n, r)| {
-                let w = case_wake.as_ref().map_or(*r, |w| w[n]);
+        "case_point": point.json(),
+        "chart_seconds": chart_seconds,
+        "calibration_seconds": calibration_seconds,
+    });
+    let pictures = write_onset(&chart, json, &a.out)?;
+    if let Some(c) = &model.calibration {
+        let text = crate::onset::measure::passive_csv(&c.passive);
+        crate::io::write_atomic(&a.out.join("calibration.csv"), text.as_bytes())?;
+        print_calibration(c, calibration_seconds, &a.out);
+    }
+    print_model(&model);
+    point.print(a.speed);
+    println!(
+        "chart: {} damping x {} gain x {} delays x {} modes in {chart_seconds:.2} s -> {}/{{onset.csv, windows.csv, \
+         onset.json}}, {} pictures in {}/plots",
+        spec.damping.len(),
+        spec.gain.len(),
+        spec.tau_over_t1.len(),
+        model.modes(),
+        a.out.display(),
+        pictures.len(),
+        a.out.display()
+    );
+    if let Some(spec) = &measure {
+        measure_and_print(&case, spec, &a.out)?;
+    }
+    Ok(())
+}
+
+/// A refusal of [`OnsetRequest::prepare`] in the command line's words: the option, the value, the rule.
+fn refusal(a: &Args, e: OnsetError) -> anyhow::Error {
+    match e {
+        OnsetError::Modes { available, .. } => {
+            anyhow::anyhow!(
+                "--modes {}: allowed: 1..={available} (the case's bending modes)",
+                a.modes
+            )
+        }
+        OnsetError::WakePanels { .. } => anyhow::anyhow!(
+            "--wake-panels {}: allowed: {MIN_WAKE_PANELS} to {MAX_WAKE_PANELS} (with --speed above 0)",
+            a.wake_panels
+        ),
+        // The case's own dt and F1 are checked with the case; the others are options.
+        OnsetError::Parameter {
+            argument, value, rule, ..
+        } if !matches!(argument, "dt" | "first_natural_frequency") => {
+            anyhow::anyhow!("--{} {value}: allowed: {rule}", argument.replace('_', "-"))
+        }
+        refused @ (OnsetError::Heave
+        | OnsetError::UnderResolved(_)
+        | OnsetError::Parameter { .. }
+        | OnsetError::NoValues { .. }
+        | OnsetError::TooManyPoints { .. }) => refused.into(),
+        other => anyhow::Error::from(other).context("the linear model of the straight body"),
+    }
+}
+
+/// `--measure`'s runs, checked against the chart's `spec` (one gain) and the case before any work.
+fn measure_spec(a: &Args, case: &Case, spec: &OnsetSpec, delays: &[f64]) -> anyhow::Result<MeasureSpec> {
+    if spec.gain.len() != 1 {
+        bail!(
+            "--measure with --gain {}: one gain at a time (measure.csv's rows are per damping, delay and mode); allowed: a single --gain",
+            spec.gain.iter().map(|g| g.to_string()).collect::<Vec<_>>().join(",")
+        );
+    }
+    if let Some(m) = a.measure_modes.iter().find(|&&m| m > a.modes) {
+        bail!(
+            "--measure-modes {m}: allowed: 1..={} (the --modes of the model)",
+            a.modes
+        );
+    }
+    let measure = MeasureSpec {
+        gain: Some(spec.gain[0]),
+        damping: spec.damping.clone(),
+        delays_over_t1: delays.to_vec(),
+        modes: a.measure_modes.clone(),
+        duration_s: a.measure_duration,
+        calibrate: !a.no_calibration,
+    };
+    measure.check(case).map_err(|e| {
+        let option = |argument: &str| match argument {
+            "delays_over_t1" => "--measure",
+            "modes" => "--measure-modes",
+            "duration_s" => "--measure-duration",
+            "gain" => "--gain",
+            _ => "--damping",
+        };
+        match e {
+            MeasureError::Parameter { argument, value, rule } => {
+                anyhow::anyhow!("{} {value}: allowed: {rule}", option(argument))
+            }
+            MeasureError::NoValues { argument } => anyhow::anyhow!("{}: no value given", option(argument)),
+            other => other.into(),
+        }
+    })?;
+    Ok(measure)
+}
+
+/// The case's own point: its eta, chi and delay (in the steps its run uses), and each mode's rightmost
+/// root there, with the wake's share when the chart has it.
+struct CasePoint {
+    eta: f64,
+    chi: f64,
+    steps: usize,
+    tau: f64,
+    first_natural_frequency: f64,
+    roots: Vec<Option<Root>>,
+    with_wake: Option<Vec<Option<Root>>>,
+}
+
+impl CasePoint {
+    fn of(case: &Case, model: &LinearModel, wake: Option<&WakeTable>) -> Result<CasePoint, OnsetError> {
+        let f1 = case.analysis.first_natural_frequency;
+        let (eta, chi) = (case.structure.damping, case.actuation.feedback.gain);
+        let steps = case
+            .delay_steps()
+            .unwrap_or_else(|| delay_steps_of(case.actuation.feedback.delay * f1, f1, case.numerics.dt));
+        let tau = steps as f64 * case.numerics.dt;
+        let sys = model.system(eta, chi, tau);
+        let roots = sys.rightmost_per_mode()?;
+        let with_wake = wake.map(|w| crate::onset::wake::rightmost_with_wake(&sys, w, &roots));
+        Ok(CasePoint {
+            eta,
+            chi,
+            steps,
+            tau,
+            first_natural_frequency: f1,
+            roots,
+            with_wake,
+        })
+    }
+
+    /// onset.json's `case_point`.
+    fn json(&self) -> serde_json::Value {
+        serde_json::json!({
+            "eta": self.eta, "chi": self.chi, "tau_steps": self.steps, "tau_s": self.tau,
+            "tau_over_t1": self.tau * self.first_natural_frequency,
+            "modes": self.roots.iter().enumerate().map(|(n, r)| {
+                let w = self.with_wake.as_ref().map_or(*r, |w| w[n]);
                 serde_json::json!({
                     "mode": n + 1,
                     "growth_rate_per_s": r.map(|r| r.growth_rate()),
@@ -224,31 +283,42 @@ pub fn run_claimed(a: &Args, claim: impl FnOnce(&Case) -> Result<(), crate::io::
                     "frequency_wake_hz": w.map(|r| r.frequency_hz()),
                 })
             }).collect::<Vec<_>>(),
-        },
-        "chart_seconds": chart_seconds,
-        "calibration_seconds": calibration_seconds,
-    });
-    let pictures = write_onset(&chart, json, &a.out)?;
-    if let Some(c) = &model.calibration {
-        let text = crate::onset::measure::passive_csv(&c.passive);
-        crate::io::write_atomic(&a.out.join("calibration.csv"), text.as_bytes())?;
+        })
+    }
+
+    /// The first three modes' roots on standard output; `speed` (m/s) that of the wake's share.
+    fn print(&self, speed: f64) {
         println!(
-            "calibrated in {calibration_seconds:.0} s -> {}/calibration.csv; measured (model) per mode, 1/s at Hz:",
-            a.out.display()
+            "the case's point: eta = {} s, chi = {}, tau = {} steps = {} s (tau/T1 = {:.4}):",
+            self.eta,
+            self.chi,
+            self.steps,
+            self.tau,
+            self.tau * self.first_natural_frequency
         );
-        let f = |v: Option<f64>| v.map_or("not fitted".to_string(), |v| format!("{v:+.4}"));
-        for p in &c.passive {
+        for (n, r) in self.roots.iter().enumerate().take(3) {
+            let Some(r) = r else { continue };
             println!(
-                "  eta = {} s, mode {}: {} at {} ({} at {})",
-                p.eta,
-                p.mode,
-                f(p.growth_rate_per_s),
-                f(p.frequency_hz),
-                f(p.predicted.map(|p| p.0)),
-                f(p.predicted.map(|p| p.1))
+                "  mode {}: growth rate {:+.4} 1/s at {:.4} Hz (T/T1 = {:.3})",
+                n + 1,
+                r.growth_rate(),
+                r.frequency_hz(),
+                self.first_natural_frequency / r.frequency_hz()
             );
+            if let Some(w) = self.with_wake.as_ref().and_then(|w| w[n]) {
+                println!(
+                    "          with the wake at U = {speed} m/s: {:+.4} 1/s at {:.4} Hz",
+                    w.growth_rate(),
+                    w.frequency_hz()
+                );
+            }
         }
     }
+}
+
+/// The model's modes and how its feedback projects on them, on standard output.
+fn print_model(model: &LinearModel) {
+    let p = &model.projection;
     println!(
         "fluid-loaded modes: {} Hz; feedback projection G EI / omega^2 - 1 up to {:.1e}, off-diagonal {:.1e} \
          (modes {} and {}): solved mode by mode",
@@ -266,74 +336,56 @@ pub fn run_claimed(a: &Args, claim: impl FnOnce(&Case) -> Result<(), crate::io::
         p.feedback_coupling_modes.0,
         p.feedback_coupling_modes.1
     );
-    println!(
-        "the case's point: eta = {eta} s, chi = {chi}, tau = {case_steps} steps = {tau} s (tau/T1 = {:.4}):",
-        tau / t1
-    );
-    for (n, r) in case_roots.iter().enumerate().take(3) {
-        if let Some(r) = r {
-            println!(
-                "  mode {}: growth rate {:+.4} 1/s at {:.4} Hz (T/T1 = {:.3})",
-                n + 1,
-                r.growth_rate(),
-                r.frequency_hz(),
-                case.analysis.first_natural_frequency / r.frequency_hz()
-            );
-            if let Some(w) = case_wake.as_ref().and_then(|w| w[n]) {
-                println!(
-                    "          with the wake at U = {} m/s: {:+.4} 1/s at {:.4} Hz",
-                    a.speed,
-                    w.growth_rate(),
-                    w.frequency_hz()
-                );
-            }
-        }
-    }
-    println!(
-        "chart: {} damping x {} gain x {} delays x {} modes in {chart_seconds:.2} s -> {}/{{onset.csv, windows.csv, \
-         onset.json}}, {} pictures in {}/plots",
-        spec.damping.len(),
-        spec.gain.len(),
-        spec.tau_over_t1.len(),
-        model.modes(),
-        a.out.display(),
-        pictures.len(),
-        a.out.display()
-    );
-    if let Some(spec) = &measure {
-        let start = std::time::Instant::now();
-        eprintln!(
-            "measuring on the nonlinear solver: {} runs of {} s ...",
-            spec.damping.len() * spec.modes.len() * (spec.delays_over_t1.len() + usize::from(spec.calibrate)),
-            spec.duration_s
-        );
-        let m = crate::onset::measure::measure(&case, spec)?;
-        write_measurement(&m, &a.out)?;
-        println!(
-            "measured in {:.0} s -> {}/{{measure.csv, passive.csv}}; seeded modes (measured, predicted, calibrated, 1/s):",
-            start.elapsed().as_secs_f64(),
-            a.out.display()
-        );
-        let f = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:+.3}"));
-        for r in m.rows.iter().filter(|r| r.mode == r.seeded_mode) {
-            println!(
-                "  eta = {} s, tau/T1 = {:.3}, mode {}: {}, {}, {}",
-                r.eta,
-                r.tau_over_t1,
-                r.mode,
-                f(r.measured_per_s),
-                f(r.predicted_per_s),
-                f(r.calibrated.map(|c| c.0))
-            );
-        }
-    }
-    Ok(())
 }
 
-/// measure.csv and passive.csv of `m` into `out`.
-fn write_measurement(m: &crate::onset::measure::Measurement, out: &std::path::Path) -> anyhow::Result<()> {
+/// The calibration's free decays on standard output.
+fn print_calibration(c: &Calibration, seconds: f64, out: &std::path::Path) {
+    println!(
+        "calibrated in {seconds:.0} s -> {}/calibration.csv; measured (model) per mode, 1/s at Hz:",
+        out.display()
+    );
+    let f = |v: Option<f64>| v.map_or("not fitted".to_string(), |v| format!("{v:+.4}"));
+    for p in &c.passive {
+        println!(
+            "  eta = {} s, mode {}: {} at {} ({} at {})",
+            p.eta,
+            p.mode,
+            f(p.growth_rate_per_s),
+            f(p.frequency_hz),
+            f(p.predicted.map(|p| p.0)),
+            f(p.predicted.map(|p| p.1))
+        );
+    }
+}
+
+/// `--measure`: the runs, measure.csv and passive.csv into `out`, and the seeded modes on standard output.
+fn measure_and_print(case: &Case, spec: &MeasureSpec, out: &std::path::Path) -> anyhow::Result<()> {
+    let start = std::time::Instant::now();
+    eprintln!(
+        "measuring on the nonlinear solver: {} runs of {} s ...",
+        spec.damping.len() * spec.modes.len() * (spec.delays_over_t1.len() + usize::from(spec.calibrate)),
+        spec.duration_s
+    );
+    let m = crate::onset::measure::measure(case, spec)?;
     crate::io::write_atomic(&out.join("measure.csv"), m.csv().as_bytes())?;
     crate::io::write_atomic(&out.join("passive.csv"), m.passive_csv().as_bytes())?;
+    println!(
+        "measured in {:.0} s -> {}/{{measure.csv, passive.csv}}; seeded modes (measured, predicted, calibrated, 1/s):",
+        start.elapsed().as_secs_f64(),
+        out.display()
+    );
+    let f = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:+.3}"));
+    for r in m.rows.iter().filter(|r| r.mode == r.seeded_mode) {
+        println!(
+            "  eta = {} s, tau/T1 = {:.3}, mode {}: {}, {}, {}",
+            r.eta,
+            r.tau_over_t1,
+            r.mode,
+            f(r.measured_per_s),
+            f(r.predicted_per_s),
+            f(r.calibrated.map(|c| c.0))
+        );
+    }
     Ok(())
 }
 
