@@ -6,6 +6,7 @@ use crate::Case;
 use crate::onset::calibration::Calibration;
 use crate::onset::measure::{MeasureError, MeasureSpec};
 use crate::onset::request::{DEFAULT_MODES, DEFAULT_WAKE_PANELS, MAX_WAKE_PANELS, MIN_WAKE_PANELS};
+use crate::onset::roots::COUPLING_NEGLIGIBLE;
 use crate::onset::wake::WakeTable;
 use crate::onset::{LinearModel, OnsetChart, OnsetError, OnsetRequest, OnsetSpec, Root, TauGrid, delay_steps_of};
 use crate::viz::onset::write_onset;
@@ -146,7 +147,7 @@ pub fn run_claimed(a: &Args, claim: impl FnOnce(&Case) -> Result<(), crate::io::
         crate::io::write_atomic(&a.out.join("calibration.csv"), text.as_bytes())?;
         print_calibration(c, calibration_seconds, &a.out);
     }
-    print_model(&model);
+    print_model(&model, point.coupling);
     point.print(a.speed);
     println!(
         "chart: {} damping x {} gain x {} delays x {} modes in {chart_seconds:.2} s -> {}/{{onset.csv, windows.csv, \
@@ -244,6 +245,8 @@ struct CasePoint {
     first_natural_frequency: f64,
     roots: Vec<Option<Root>>,
     with_wake: Option<Vec<Option<Root>>>,
+    /// The modal system's largest relative off-diagonal entry there ([`crate::onset::ModalDde::coupling`]).
+    coupling: f64,
 }
 
 impl CasePoint {
@@ -265,6 +268,7 @@ impl CasePoint {
             first_natural_frequency: f1,
             roots,
             with_wake,
+            coupling: sys.coupling(),
         })
     }
 
@@ -316,12 +320,13 @@ impl CasePoint {
     }
 }
 
-/// The model's modes and how its feedback projects on them, on standard output.
-fn print_model(model: &LinearModel) {
+/// The model's modes and how its feedback projects on them, on standard output; `coupling` the modal
+/// system's at the case's point, which decides whether the roots are solved mode by mode.
+fn print_model(model: &LinearModel, coupling: f64) {
     let p = &model.projection;
     println!(
         "fluid-loaded modes: {} Hz; feedback projection G EI / omega^2 - 1 up to {:.1e}, off-diagonal {:.1e} \
-         (modes {} and {}): solved mode by mode",
+         (modes {} and {}): solved {}",
         model
             .frequencies_hz
             .iter()
@@ -334,7 +339,11 @@ fn print_model(model: &LinearModel) {
             .fold(0.0, f64::max),
         p.feedback_coupling,
         p.feedback_coupling_modes.0,
-        p.feedback_coupling_modes.1
+        p.feedback_coupling_modes.1,
+        match coupling > COUPLING_NEGLIGIBLE {
+            true => "with the modes coupled",
+            false => "mode by mode",
+        }
     );
 }
 
