@@ -3,11 +3,11 @@
 //! ([`pencil_roots`]: several exponentials at once) beside the peak fit (one rate), and both against the two
 //! rightmost roots of mode 2's delayed oscillator, as the model has it and calibrated with the solver's own
 //! loading at rest (a free decay of the mode, [`Calibration`]). At eta = 0.005 and 0.01 s.
-//! `cargo run --release --example beating_modes [CASE.toml]` (four runs of 8 s, in parallel over
-//! RAYON_NUM_THREADS).
+//! `cargo run --release --example beating_modes [CASE.toml]` (eight runs of 8 s: at each damping the three
+//! free decays in parallel over RAYON_NUM_THREADS, then the seeded run).
 use swimfsi::onset::calibration::{Calibration, DURATION_S};
 use swimfsi::onset::measure::{
-    AMPLITUDE_M, LINEAR_LIMIT_M, PENCIL_COMPONENTS, PENCIL_STRIDE, peak_growth, pencil_roots, run_seeded,
+    AMPLITUDE_M, LINEAR_LIMIT_M, PENCIL_COMPONENTS, PENCIL_SAMPLE_S, peak_growth, pencil_roots, run_seeded,
 };
 use swimfsi::onset::{LinearModel, delay_steps_of, scalar_roots};
 
@@ -38,7 +38,7 @@ fn main() -> anyhow::Result<()> {
         let from = 1f64.max(2.0 * tau);
         let xi = &run.xi[1];
         let show = |z: &nalgebra::Complex<f64>| format!("{:+.3} at {:.3}", z.re, z.im / (2.0 * std::f64::consts::PI));
-        let pencil: Vec<String> = pencil_roots(&run.t, xi, from, run.until_s, PENCIL_STRIDE, PENCIL_COMPONENTS)
+        let pencil: Vec<String> = pencil_roots(&run.t, xi, from, run.until_s, PENCIL_SAMPLE_S, PENCIL_COMPONENTS)
             .iter()
             .filter(|c| c.lambda.im > 0.0)
             .map(|c| format!("{} (amplitude {:.2e})", show(&c.lambda), c.amplitude))

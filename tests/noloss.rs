@@ -668,6 +668,14 @@ fn onset_measure_refusals_name_the_option_before_any_work() {
             &["--measure", "0.63", "--gain", "1e9"],
             "--gain 1000000000: allowed: finite, |chi| <= 1000 EI",
         ),
+        (
+            &["--calibrate", "--speed", "0.3"],
+            "--speed 0.3: allowed: 0 with calibrate",
+        ),
+        (
+            &["--calibrate", "--modes", "19", "--damping", "0.005,0.01,0.02,0.03"],
+            "76 free-decay runs",
+        ),
     ] {
         let o = swimfsi(&d, &[&["onset", "--out", "o"][..], args].concat());
         assert!(

@@ -683,7 +683,7 @@ fn a_calibrated_chart_is_the_model_with_each_modes_measured_loading() {
 /// and the one component of a single damped oscillation.
 #[test]
 fn the_pencil_separates_two_beating_components() {
-    use swimfsi::onset::measure::{peak_growth, pencil_roots};
+    use swimfsi::onset::measure::{PENCIL_COMPONENTS, PENCIL_SAMPLE_S, peak_growth, pencil_roots};
     let dt = 0.00125;
     let t: Vec<f64> = (0..6400).map(|k| k as f64 * dt).collect();
     let (a, b) = (
@@ -694,7 +694,7 @@ fn the_pencil_separates_two_beating_components() {
         .iter()
         .map(|&t| (a * t).exp().re + 0.8 * ((b * t).exp() * Complex::from_polar(1.0, 1.0)).re)
         .collect();
-    let fit = pencil_roots(&t, &xi, 1.0, 8.0, 10, 4);
+    let fit = pencil_roots(&t, &xi, 1.0, 8.0, 0.0125, 4);
     assert_eq!(fit.len(), 4);
     let upper: Vec<_> = fit.iter().filter(|c| c.lambda.im > 0.0).collect();
     assert_eq!(upper.len(), 2, "{fit:?}");
@@ -713,7 +713,23 @@ fn the_pencil_separates_two_beating_components() {
         .iter()
         .map(|&t| (-1.1 * t).exp() * (2.0 * PI * 3.3 * t).cos())
         .collect();
-    let fit = pencil_roots(&t, &single, 0.5, 5.0, 10, 2);
+    let fit = pencil_roots(&t, &single, 0.5, 5.0, 0.0125, 2);
     let expected = Complex::new(-1.1, 2.0 * PI * 3.3);
     assert!(fit.iter().any(|c| (c.lambda - expected).norm() < 1e-8), "{fit:?}");
+    // With `--measure`'s settings, more exponentials than the signal holds: the two components still lead,
+    // the extra ones (fitting round-off) are left out or far smaller, and every amplitude is finite.
+    let fit = pencil_roots(&t, &xi, 1.0, 8.0, PENCIL_SAMPLE_S, PENCIL_COMPONENTS);
+    let upper: Vec<_> = fit.iter().filter(|c| c.lambda.im > 0.0).collect();
+    assert!(
+        upper.len() >= 2 && fit.iter().all(|c| c.amplitude.is_finite()),
+        "{fit:?}"
+    );
+    for (c, expected) in upper.iter().zip([a, b]) {
+        assert!((c.lambda - expected).norm() < 1e-6, "{} against {expected}", c.lambda);
+    }
+    assert!(upper.iter().skip(2).all(|c| c.amplitude < 1e-6), "{fit:?}");
+    // A non-finite sample: nothing fitted, no panic.
+    let mut broken = xi.clone();
+    broken[4000] = f64::NAN;
+    assert!(pencil_roots(&t, &broken, 1.0, 8.0, PENCIL_SAMPLE_S, PENCIL_COMPONENTS).is_empty());
 }

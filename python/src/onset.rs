@@ -78,6 +78,7 @@ pub fn onset(
         )),
         OnsetError::Heave
         | OnsetError::UnderResolved(_)
+        | OnsetError::CalibrationRuns { .. }
         | OnsetError::Parameter { .. }
         | OnsetError::NoValues { .. }
         | OnsetError::TooManyPoints { .. } => PyValueError::new_err(e.to_string()),

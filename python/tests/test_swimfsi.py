@@ -521,3 +521,5 @@ def test_a_calibrated_onset_equals_the_cli_and_refuses_an_under_resolved_case(cl
     assert swimfsi.onset(case, tau_over_t1=[0.6])["calibration"] is None
     with pytest.raises(ValueError, match=re.escape("numerics.dt = 0.025 s")):
         swimfsi.onset(swimfsi.Case(COARSE), calibrate=True)
+    with pytest.raises(ValueError, match=re.escape("speed = 0.3: allowed: 0 with calibrate")):
+        swimfsi.onset(speed=0.3, calibrate=True)

@@ -187,6 +187,7 @@ fn refusal(a: &Args, e: OnsetError) -> anyhow::Error {
         }
         refused @ (OnsetError::Heave
         | OnsetError::UnderResolved(_)
+        | OnsetError::CalibrationRuns { .. }
         | OnsetError::Parameter { .. }
         | OnsetError::NoValues { .. }
         | OnsetError::TooManyPoints { .. }) => refused.into(),
@@ -247,6 +248,8 @@ struct CasePoint {
     with_wake: Option<Vec<Option<Root>>>,
     /// The modal system's largest relative off-diagonal entry there ([`crate::onset::ModalDde::coupling`]).
     coupling: f64,
+    /// Whether the model is calibrated at the case's eta (None: not calibrated at all).
+    calibrated: Option<bool>,
 }
 
 impl CasePoint {
@@ -269,6 +272,7 @@ impl CasePoint {
             roots,
             with_wake,
             coupling: sys.coupling(),
+            calibrated: (model.calibration.as_ref()).map(|c| c.passive.iter().any(|p| p.eta == eta)),
         })
     }
 
@@ -276,7 +280,7 @@ impl CasePoint {
     fn json(&self) -> serde_json::Value {
         serde_json::json!({
             "eta": self.eta, "chi": self.chi, "tau_steps": self.steps, "tau_s": self.tau,
-            "tau_over_t1": self.tau * self.first_natural_frequency,
+            "tau_over_t1": self.tau * self.first_natural_frequency, "calibrated": self.calibrated,
             "modes": self.roots.iter().enumerate().map(|(n, r)| {
                 let w = self.with_wake.as_ref().map_or(*r, |w| w[n]);
                 serde_json::json!({
@@ -300,6 +304,9 @@ impl CasePoint {
             self.tau,
             self.tau * self.first_natural_frequency
         );
+        if self.calibrated == Some(false) {
+            println!("  (not calibrated: the case's eta is not among --damping, so these are the model's roots)");
+        }
         for (n, r) in self.roots.iter().enumerate().take(3) {
             let Some(r) = r else { continue };
             println!(

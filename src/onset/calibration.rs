@@ -18,6 +18,10 @@ use crate::Case;
 use rayon::prelude::*;
 use std::f64::consts::PI;
 
+/// Most free-decay runs (dampings x modes) one calibration makes: 60 are some 11 CPU minutes for the default
+/// case.
+pub const MAX_RUNS: usize = 60;
+
 /// Simulated time of each free-decay run (s), `onset --measure`'s default: the fit starts at 1 s.
 pub const DURATION_S: f64 = 8.0;
 

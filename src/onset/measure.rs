@@ -113,8 +113,9 @@ impl MeasureSpec {
         if case.actuation.kind == crate::config::ActuationKind::Heave {
             return Err(OnsetError::Heave.into());
         }
-        if let Some(rule) = self.gain.and_then(|chi| gain_refused(case, chi)) {
-            return bad("gain", self.gain.unwrap_or(f64::NAN), rule);
+        let chi = self.gain.unwrap_or(case.actuation.feedback.gain);
+        if let Some(rule) = gain_refused(case, chi) {
+            return bad("gain", chi, rule);
         }
         for (argument, empty) in [
             ("damping", self.damping.is_empty()),
@@ -323,20 +324,28 @@ pub struct PencilComponent {
 }
 
 /// The `count` exponentials of a sum sum_k c_k e^(lambda_k t) that best fit `xi`, sampled at times `t` (s,
-/// uniform) in [`from`, `until`] (s), every `stride`-th sample: the matrix pencil method (Hua & Sarkar
-/// 1990: the Hankel matrix of the samples, its `count` leading right singular vectors, the eigenvalues of
-/// the shifted pencil), the amplitudes c_k then by least squares. A real oscillation is a conjugate pair, so
-/// two beating modes take `count = 4`. Unlike [`peak_growth`], which fits one rate to the peaks, it
-/// separates components of near growth and different frequency. Sorted by decreasing amplitude; empty with
-/// fewer than 3 `count` samples.
-pub fn pencil_roots(t: &[f64], xi: &[f64], from: f64, until: f64, stride: usize, count: usize) -> Vec<PencilComponent> {
-    let samples: Vec<(f64, f64)> = (t.iter().zip(xi))
+/// uniform) in [`from`, `until`] (s), one sample every `sample_s` seconds (or fewer, at most
+/// [`MAX_PENCIL_SAMPLES`]): the matrix pencil method (Hua & Sarkar 1990: the Hankel matrix of the samples,
+/// its `count` leading right singular vectors, the eigenvalues of the shifted pencil), the amplitudes c_k
+/// then by least squares. A real oscillation is a conjugate pair, so two beating modes take `count = 4`.
+/// Unlike [`peak_growth`], which fits one rate to the peaks, it separates components of near growth and
+/// different frequency. With more exponentials than the signal holds, the extra ones fit the noise: those
+/// that grow by more than [`MAX_PENCIL_GROWTH`] over the interval, and the real negative or zero
+/// eigenvalues (no rate of their own), are left out. Sorted by decreasing amplitude; empty with fewer than
+/// 3 `count` samples or a non-finite one.
+pub fn pencil_roots(t: &[f64], xi: &[f64], from: f64, until: f64, sample_s: f64, count: usize) -> Vec<PencilComponent> {
+    let inside: Vec<(f64, f64)> = (t.iter().zip(xi))
         .filter(|p| *p.0 >= from && *p.0 <= until)
-        .step_by(stride.max(1))
         .map(|(t, x)| (*t, *x))
         .collect();
+    let step = match inside.len() {
+        0 | 1 => 1.0,
+        n => (inside[n - 1].0 - inside[0].0) / (n - 1) as f64,
+    };
+    let stride = ((sample_s / step).round().max(1.0) as usize).max(inside.len().div_ceil(MAX_PENCIL_SAMPLES));
+    let samples: Vec<(f64, f64)> = inside.into_iter().step_by(stride).collect();
     let n = samples.len();
-    if count == 0 || n < 3 * count {
+    if count == 0 || n < 3 * count || samples.iter().any(|p| !p.1.is_finite()) {
         return Vec::new();
     }
     let dt = (samples[n - 1].0 - samples[0].0) / (n - 1) as f64;
@@ -353,31 +362,51 @@ pub fn pencil_roots(t: &[f64], xi: &[f64], from: f64, until: f64, stride: usize,
     let Ok(pinv) = v1.pseudo_inverse(1e-12) else {
         return Vec::new();
     };
-    let z: Vec<Complex<f64>> = (pinv * v2).complex_eigenvalues().iter().copied().collect();
-    // c from the Vandermonde system sum_k c_k z_k^i = xi_i, i counted from the interval's start.
-    let vandermonde = DMatrix::from_fn(n, count, |i, k| z[k].powu(i as u32));
+    let span = (n - 1) as f64;
+    let z: Vec<Complex<f64>> = (pinv * v2)
+        .complex_eigenvalues()
+        .iter()
+        .copied()
+        .filter(|z| z.is_finite() && !(z.im == 0.0 && z.re <= 0.0) && z.norm().ln() * span <= MAX_PENCIL_GROWTH.ln())
+        .collect();
+    if z.is_empty() {
+        return Vec::new();
+    }
+    // c from the Vandermonde system sum_k c_k z_k^i = xi_i, i counted from the interval's start; its columns
+    // grow by at most MAX_PENCIL_GROWTH, so a threshold relative to the largest singular value is sound.
+    let vandermonde = DMatrix::from_fn(n, z.len(), |i, k| z[k].powf(i as f64));
     let y = DVector::from_fn(n, |i, _| Complex::new(samples[i].1, 0.0));
-    let Ok(solve) = vandermonde.pseudo_inverse(1e-12) else {
+    let svd = vandermonde.svd(true, true);
+    let tolerance = 1e-12 * svd.singular_values.max();
+    let Ok(c) = svd.solve(&y, tolerance) else {
         return Vec::new();
     };
-    let c = solve * y;
     let mut components: Vec<PencilComponent> = (z.iter().zip(c.iter()))
         .map(|(z, c)| PencilComponent {
             lambda: z.ln() / dt,
-            amplitude: if z.im.abs() > 0.0 { 2.0 * c.norm() } else { c.norm() },
+            amplitude: if z.im != 0.0 { 2.0 * c.norm() } else { c.norm() },
         })
+        .filter(|c| c.amplitude.is_finite())
         .collect();
     components.sort_by(|a, b| b.amplitude.total_cmp(&a.amplitude));
     components
 }
 
+/// Most samples [`pencil_roots`] takes: the SVD of its Hankel matrix grows as the cube of their number.
+pub const MAX_PENCIL_SAMPLES: usize = 1000;
+
+/// The largest growth over the fitted interval (a factor) of a component [`pencil_roots`] keeps: beyond it
+/// the component is one of the extra exponentials fitting noise, and its Vandermonde column would swamp the
+/// others' amplitudes.
+pub const MAX_PENCIL_GROWTH: f64 = 1e12;
+
 /// Exponentials of the pencil fit of `--measure`: two beating roots' conjugate pairs and one pair for what
 /// leaks from the other modes (`examples/beating_modes.rs` at tau/T1 = 1.4: docs/onset.md).
 pub const PENCIL_COMPONENTS: usize = 6;
 
-/// Every how many steps the pencil takes a sample: 10 ms at the paper's 1.25 ms step, five samples a period
-/// of mode 3.
-pub const PENCIL_STRIDE: usize = 8;
+/// The pencil's sampling interval (s): about 15 samples a period of the default case's mode 3 (6.8 Hz), 8
+/// steps of the paper's 1.25 ms.
+pub const PENCIL_SAMPLE_S: f64 = 0.01;
 
 /// The two largest oscillating components of `fit` (sorted by decreasing amplitude), as (growth rate 1/s,
 /// frequency Hz).
@@ -469,10 +498,11 @@ pub struct MeasuredRow {
     /// Calibrated growth rate and frequency (1/s, Hz): the seeded mode's row only.
     pub calibrated: Option<(f64, f64)>,
     /// The two largest oscillating components of the seeded mode's amplitude fitted together by the matrix
-    /// pencil ([`pencil_roots`], [`PENCIL_COMPONENTS`] exponentials over the peak fit's interval): growth rate
-    /// (1/s) and frequency (Hz) each, by decreasing amplitude at the interval's start; the seeded mode's row
-    /// only. Where two roots of
-    /// nearly one growth beat, these are both and the peak fit is neither.
+    /// pencil ([`pencil_roots`], [`PENCIL_COMPONENTS`] exponentials from max(1 s, 2 tau) until the tail
+    /// leaves the linear range, [`LINEAR_LIMIT_M`]; the peak fit stops earlier where the peaks reach the
+    /// leakage floor): growth rate (1/s) and frequency (Hz) each, by decreasing amplitude at the interval's
+    /// start; the seeded mode's row only. Where two roots of nearly one growth beat, these are both and the
+    /// peak fit is neither.
     pub pencil: [Option<(f64, f64)>; 2],
     /// Why the run stopped early, if it failed.
     pub failure: Option<String>,
@@ -549,8 +579,8 @@ pub fn passive_csv(passive: &[Passive]) -> String {
     text
 }
 
-/// Runs every (eta, seeded mode, delay) of `spec` on `case` (its gain; its time step, which rounds the
-/// delays), the free decays first when calibrating, in parallel over rayon's pool, and fits them.
+/// Runs every (eta, seeded mode, delay) of `spec` on `case` (at the spec's gain, or the case's; the case's
+/// time step, which rounds the delays), the free decays first when calibrating, in parallel over rayon's pool, and fits them.
 pub fn measure(case: &Case, spec: &MeasureSpec) -> Result<Measurement, MeasureError> {
     spec.check(case)?;
     let f1 = case.analysis.first_natural_frequency;
@@ -634,7 +664,7 @@ pub fn measure(case: &Case, spec: &MeasureSpec) -> Result<Measurement, MeasureEr
                         xi,
                         from,
                         run.until_s,
-                        PENCIL_STRIDE,
+                        PENCIL_SAMPLE_S,
                         PENCIL_COMPONENTS,
                     )),
                     false => [None, None],

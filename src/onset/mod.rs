@@ -93,6 +93,12 @@ pub enum OnsetError {
     /// `calibrate` on a case whose runs would be under-resolved (its `numerics.allow_under_resolved` unset).
     #[error("onset --calibrate: {0}")]
     UnderResolved(String),
+    /// `calibrate` asked for more free-decay runs than [`calibration::MAX_RUNS`].
+    #[error(
+        "onset --calibrate: {runs} free-decay runs (dampings x modes) asked for; allowed: at most {} (each about 11 CPU seconds for the default case)",
+        calibration::MAX_RUNS
+    )]
+    CalibrationRuns { runs: usize },
     /// A free-decay run of the calibration failed.
     #[error("onset --calibrate: a free-decay run failed: {0}")]
     Calibration(String),

@@ -154,10 +154,23 @@ impl OnsetRequest {
                 panels: self.wake_panels,
             });
         }
-        if self.calibrate
-            && let Err(e) = crate::run::refuse_under_resolved(case)
-        {
-            return Err(OnsetError::UnderResolved(e.to_string()));
+        if self.calibrate {
+            // The calibration rescales each mode's row; the wake's panel model would keep the model's inertia.
+            if self.speed > 0.0 {
+                return Err(OnsetError::Parameter {
+                    argument: "speed",
+                    what: "speed (m/s)",
+                    value: self.speed,
+                    rule: "0 with calibrate (the wake's share is not calibrated)".into(),
+                });
+            }
+            let runs = spec.damping.len() * self.modes;
+            if runs > super::calibration::MAX_RUNS {
+                return Err(OnsetError::CalibrationRuns { runs });
+            }
+            if let Err(e) = crate::run::refuse_under_resolved(case) {
+                return Err(OnsetError::UnderResolved(e.to_string()));
+            }
         }
         let model = LinearModel::from_case(case, self.modes)?;
         Ok((spec, model))
