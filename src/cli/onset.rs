@@ -218,12 +218,13 @@ fn measure_spec(a: &Args, case: &Case, spec: &OnsetSpec, delays: &[f64]) -> anyh
         calibrate: !a.no_calibration,
     };
     measure.check(case).map_err(|e| {
-        let option = |argument: &str| match argument {
+        let option = |argument: &'static str| match argument {
             "delays_over_t1" => "--measure",
             "modes" => "--measure-modes",
             "duration_s" => "--measure-duration",
             "gain" => "--gain",
-            _ => "--damping",
+            "damping" => "--damping",
+            other => other,
         };
         match e {
             MeasureError::Parameter { argument, value, rule } => {

@@ -12,11 +12,10 @@
 //!
 //! [`calibrated_root`]: super::measure::calibrated_root
 
-use super::measure::{AMPLITUDE_M, MeasureError, Passive, free_decay, run_seeded};
+use super::measure::{AMPLITUDE_M, MeasureError, Passive, free_decay, loaded_stiffness, run_seeded};
 use super::{LinearModel, ModalDde};
 use crate::Case;
 use rayon::prelude::*;
-use std::f64::consts::PI;
 
 /// Most free-decay runs (dampings x modes) one calibration makes: 60 are some 11 CPU minutes for the default
 /// case.
@@ -70,7 +69,7 @@ impl Calibration {
             let Some((sigma, f)) = self.loading(eta, n + 1) else {
                 continue;
             };
-            let delta = (2.0 * PI * f).powi(2) + sigma * sigma;
+            let delta = loaded_stiffness(f, sigma);
             let ratio = delta / sys.stiffness[(n, n)];
             for m in 0..sys.stiffness.ncols() {
                 sys.damping[(n, m)] *= ratio;

@@ -417,12 +417,18 @@ fn leading_pair(fit: &[PencilComponent]) -> [Option<(f64, f64)>; 2] {
     [upper.next(), upper.next()]
 }
 
+/// A mode's stiffness over inertia delta' = (2 pi f)^2 + sigma^2 (s^-2) that rings at `f` (Hz) decaying at
+/// `sigma` (1/s): the oscillator lambda^2 - 2 sigma lambda + delta' has the roots sigma +- 2 pi i f.
+pub fn loaded_stiffness(f: f64, sigma: f64) -> f64 {
+    (2.0 * PI * f).powi(2) + sigma * sigma
+}
+
 /// Mode `n`'s (0-based) rightmost root of `sys` with the fluid loading a free-decay run measured: decay rate
 /// `sigma` (1/s, negative when it decays) and frequency `f` (Hz) fix the mode's stiffness over inertia
 /// delta' = (2 pi f)^2 + sigma^2 and its damping -2 sigma; the feedback over inertia scales as
 /// delta' / delta, the fluid at rest taken to add inertia and damping only.
 pub fn calibrated_root(sys: &ModalDde, n: usize, f: f64, sigma: f64) -> Option<Complex<f64>> {
-    let delta = (2.0 * PI * f).powi(2) + sigma * sigma;
+    let delta = loaded_stiffness(f, sigma);
     let b = sys.feedback[(n, n)] * delta / sys.stiffness[(n, n)];
     scalar_roots(delta, -2.0 * sigma, b, sys.tau).first().copied()
 }
