@@ -733,3 +733,89 @@ fn the_pencil_separates_two_beating_components() {
     broken[4000] = f64::NAN;
     assert!(pencil_roots(&t, &broken, 1.0, 8.0, PENCIL_SAMPLE_S, PENCIL_COMPONENTS).is_empty());
 }
+
+/// A case with fewer than three bending modes (3 elements: two) is measured in the modes it has rather than
+/// refused for the third the rows would carry; a seeded mode beyond them is refused by the model.
+#[test]
+fn a_measurement_takes_the_modes_a_coarse_case_has() {
+    use swimfsi::onset::OnsetError;
+    use swimfsi::onset::measure::{MeasureError, MeasureSpec, measure};
+    let mut case = swimfsi::Case::default();
+    case.structure.elements = 3;
+    case.numerics.allow_under_resolved = true;
+    assert!(matches!(
+        LinearModel::from_case(&case, 3),
+        Err(OnsetError::Modes { available: 2, .. })
+    ));
+    let spec = MeasureSpec {
+        gain: None,
+        damping: vec![0.005],
+        delays_over_t1: vec![0.63],
+        modes: vec![1],
+        duration_s: 2.5,
+        calibrate: false,
+    };
+    let m = measure(&case, &spec).unwrap();
+    assert_eq!(m.rows.iter().map(|r| r.mode).collect::<Vec<_>>(), [1, 2]);
+    let beyond = MeasureSpec { modes: vec![3], ..spec };
+    assert!(matches!(
+        measure(&case, &beyond),
+        Err(MeasureError::Onset(OnsetError::Modes { asked: 3, available: 2 }))
+    ));
+}
+
+/// A free decay is fitted from two of the model's periods or 1 s, whichever is sooner, so that a fast mode
+/// is fitted before it sinks into what leaks from the slow ones: the default case's mode 3 decaying at
+/// 9 1/s from 1 at 1.04 times the model's frequency, beside a 1.1 Hz leak of 5e-5, is fitted (from 1 s it
+/// would be the leak's); a transient before the start is not seen. A fit more than
+/// [`FREE_DECAY_FREQUENCY_TOLERANCE`] off the model's frequency is left out, one within it kept.
+#[test]
+fn a_free_decay_is_fitted_from_two_model_periods_and_only_near_the_models_frequency() {
+    use swimfsi::onset::measure::{FREE_DECAY_FREQUENCY_TOLERANCE, SeededRun, free_decay, peak_frequency};
+    let (case, model) = default_model();
+    let eta = case.structure.damping;
+    let free = model.system(eta, 0.0, 0.0).rightmost_per_mode().unwrap();
+    let f3 = free[2].unwrap().frequency_hz();
+    let start = 2.0 / f3;
+    assert!(start < 1.0, "mode 3 at {f3} Hz");
+    let run_of = |sigma: f64, f: f64| {
+        let (t, mut x) = damped(sigma, f, 0.0, case.numerics.dt, 8.0);
+        for (x, t) in x.iter_mut().zip(&t) {
+            *x += 5e-5 * (2.0 * PI * 1.1 * t).sin();
+            if *t < start {
+                // A transient the fit must not see: twice as large, at a third of the frequency.
+                *x = 2.0 * (2.0 * PI * f / 3.0 * t).sin();
+            }
+        }
+        let mut xi = vec![vec![0.0; t.len()]; model.modes()];
+        xi[2] = x;
+        SeededRun {
+            v_par: vec![0.0; t.len()],
+            t,
+            xi,
+            largest_tail_m: 0.0,
+            until_s: f64::INFINITY,
+            failure: None,
+        }
+    };
+    let (sigma, f) = (-9.0, 1.04 * f3);
+    let run = run_of(sigma, f);
+    let p = free_decay(&run, &model, eta, 3).unwrap();
+    let (g, h) = (p.growth_rate_per_s.unwrap(), p.frequency_hz.unwrap());
+    assert!((g - sigma).abs() < 0.02 * sigma.abs(), "fitted {g} against {sigma}");
+    assert!((h - f).abs() < 0.005 * f, "fitted {h} Hz against {f}");
+    let late = peak_frequency(&run.t, &run.xi[2], 1.0, f64::INFINITY).unwrap();
+    assert!(
+        (late / f3 - 1.0).abs() > FREE_DECAY_FREQUENCY_TOLERANCE,
+        "from 1 s: {late} Hz"
+    );
+    for (ratio, kept) in [(1.2, true), (1.3, false), (0.8, true), (0.7, false)] {
+        let p = free_decay(&run_of(sigma, ratio * f3), &model, eta, 3).unwrap();
+        assert_eq!(
+            p.growth_rate_per_s.is_some(),
+            kept,
+            "{ratio} times the model's frequency"
+        );
+        assert_eq!(p.frequency_hz.is_some(), kept, "{ratio} times the model's frequency");
+    }
+}

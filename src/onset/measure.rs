@@ -604,7 +604,12 @@ pub fn measure(case: &Case, spec: &MeasureSpec) -> Result<Measurement, MeasureEr
         }
     }
     let base = spec.runs_case(case);
-    let model = LinearModel::from_case(&base, spec.modes.iter().copied().max().unwrap_or(1).max(3))?;
+    // The rows carry at least three modes (the seeded one and those it leaks into), or all a coarse case has.
+    let seeded = spec.modes.iter().copied().max().unwrap_or(1);
+    let model = match LinearModel::from_case(&base, seeded.max(3)) {
+        Err(OnsetError::Modes { available, .. }) if available >= seeded => LinearModel::from_case(&base, available)?,
+        built => built?,
+    };
     let runs: Vec<Result<SeededRun, MeasureError>> = jobs
         .par_iter()
         .map(|&(eta, seed, steps)| {
