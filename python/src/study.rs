@@ -385,9 +385,10 @@ pub fn results(py: Python<'_>, dir: PathBuf) -> PyResult<Py<PyDict>> {
 
 /// Where the sweep in `dir` stands, as `swimfsi status DIR` reports it (it reads the directory only, so it
 /// can watch a sweep running elsewhere): `points` (int), `finished`, `failed`, `started` and `not_started`
-/// (counts), `started_points` (a list of dicts: `index`, `id`, `checkpoint_step` and `total_steps`, None
-/// where unknown), `finished_cpu_s` (s, over the finished points that record it) and `report`, the command
-/// line's text. ValueError for a directory that is not a sweep's.
+/// (counts), `started_points` (a list of dicts: `index`, `id`, `checkpoint_step`, `total_steps`,
+/// `recorded_s` (s, the time its time series reaches so far) and `duration_s` (s), None where unknown),
+/// `finished_cpu_s` (s, over the finished points that record it) and `report`, the command line's text.
+/// ValueError for a directory that is not a sweep's.
 #[pyfunction]
 pub fn status(py: Python<'_>, dir: PathBuf) -> PyResult<Py<PyDict>> {
     use swimfsi::sweep::status::{PointState, SweepStatus};
@@ -404,6 +405,8 @@ pub fn status(py: Python<'_>, dir: PathBuf) -> PyResult<Py<PyDict>> {
         if let PointState::Started {
             checkpoint_step,
             total_steps,
+            recorded_s,
+            duration_s,
         } = state
         {
             let p = PyDict::new(py);
@@ -411,6 +414,8 @@ pub fn status(py: Python<'_>, dir: PathBuf) -> PyResult<Py<PyDict>> {
             p.set_item("id", id)?;
             p.set_item("checkpoint_step", checkpoint_step)?;
             p.set_item("total_steps", total_steps)?;
+            p.set_item("recorded_s", recorded_s)?;
+            p.set_item("duration_s", duration_s)?;
             list.append(p)?;
         }
     }

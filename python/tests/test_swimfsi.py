@@ -343,6 +343,11 @@ def test_ctrl_c_stops_a_sweep_with_checkpoints_and_the_same_call_continues_it(tm
     where = swimfsi.status(out)
     assert (where["points"], where["finished"], where["started"], where["not_started"]) == (2, 0, 2, 0)
     assert all(0 < p["checkpoint_step"] < p["total_steps"] == 48000 for p in where["started_points"])
+    # Stopped at its checkpoint, a point's time series reaches no further than the checkpoint's time.
+    assert all(
+        0 < p["recorded_s"] <= p["checkpoint_step"] / p["total_steps"] * p["duration_s"] + 1e-9
+        for p in where["started_points"]
+    )
     assert "2 started" in where["report"]
     points = sorted((out / "points").iterdir())
     assert len(points) == 2

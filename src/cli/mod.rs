@@ -316,13 +316,19 @@ fn status(dir: &std::path::Path, jobs: Option<usize>) -> anyhow::Result<()> {
             PointState::Started {
                 checkpoint_step: Some(step),
                 total_steps,
+                recorded_s,
+                ..
             } => format!(
-                "not finished: checkpoint at step {step}{}; if it is not running, `swimfsi run --resume {}` \
-                 continues it (a case that writes snapshots starts over)",
+                "not finished: checkpoint at step {step}{}{}; if it is not running, `swimfsi run --resume {}` \
+                 continues it from the checkpoint (a case that writes snapshots starts over)",
                 total_steps.map_or(String::new(), |t| format!(" of at most {t}")),
+                recorded_s.map_or(String::new(), |t| format!(", time series to t = {t} s")),
                 dir.display()
             ),
-            PointState::Started { .. } => "not finished, no checkpoint yet".to_string(),
+            PointState::Started { recorded_s, .. } => format!(
+                "not finished, no checkpoint yet{}",
+                recorded_s.map_or(String::new(), |t| format!(" (time series to t = {t} s)"))
+            ),
             PointState::NotStarted => "its case.toml is missing: not started, or not a run's".to_string(),
         };
         println!("{}: a run, {what}", dir.display());

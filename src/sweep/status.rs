@@ -15,10 +15,15 @@ pub enum PointState {
     /// Failed: its error.txt (a sweep's point; a sweep retries it only when told to) or failure.json.
     Failed,
     /// Started and not finished (running now, or stopped): the step of its newest checkpoint (None before
-    /// the first) out of the most its case runs (None if its case.toml does not say).
+    /// the first) out of the most its case runs, and the simulated time (s) of the last row its time series
+    /// holds so far out of its case's duration (s); None where a file does not say. A running point's time
+    /// series is ahead of its checkpoints (written every few hundred rows, it lags by a buffer's worth); a
+    /// stopped one resumes from the checkpoint.
     Started {
         checkpoint_step: Option<usize>,
         total_steps: Option<usize>,
+        recorded_s: Option<f64>,
+        duration_s: Option<f64>,
     },
     /// Not started: no directory of its own yet, or one with only the sweep's point.json.
     NotStarted,
@@ -60,8 +65,28 @@ impl PointState {
                 (Some(duration), Some(dt)) if dt > 0.0 => Some((duration / dt).round() as usize),
                 _ => None,
             },
+            // timeseries.csv.partial while it runs; a run that stopped has moved it to timeseries.csv.
+            recorded_s: last_recorded_time(&d.join("timeseries.csv.partial"))
+                .or_else(|| last_recorded_time(&d.join("timeseries.csv"))),
+            duration_s: number("duration"),
         }
     }
+}
+
+/// The time (s, its first column) of the last complete row of the time series at `path`, read from the
+/// file's end; None without a file or a row after the header.
+fn last_recorded_time(path: &Path) -> Option<f64> {
+    use std::io::{Read, Seek, SeekFrom};
+    let mut f = std::fs::File::open(path).ok()?;
+    let len = f.metadata().ok()?.len();
+    // A row is a few hundred bytes at most: the last 4 KiB hold the last complete one.
+    f.seek(SeekFrom::Start(len.saturating_sub(4096))).ok()?;
+    let mut tail = Vec::new();
+    f.read_to_end(&mut tail).ok()?;
+    let text = String::from_utf8_lossy(&tail);
+    let complete = &text[..text.rfind('\n')?];
+    let row = complete.rsplit('\n').next()?;
+    row.split(',').next()?.trim().parse().ok()
 }
 
 /// Where a sweep directory stands.
@@ -138,9 +163,11 @@ impl SweepStatus {
             if let PointState::Started {
                 checkpoint_step,
                 total_steps,
+                recorded_s,
+                duration_s,
             } = s
             {
-                let reach = match (checkpoint_step, total_steps) {
+                let mut reach = match (checkpoint_step, total_steps) {
                     (Some(step), Some(total)) => format!(
                         "checkpoint at step {step} of at most {total} ({:.0}%)",
                         100.0 * *step as f64 / (*total).max(1) as f64
@@ -148,6 +175,14 @@ impl SweepStatus {
                     (Some(step), None) => format!("checkpoint at step {step}"),
                     (None, _) => "no checkpoint yet".to_string(),
                 };
+                match (recorded_s, duration_s) {
+                    (Some(t), Some(d)) if *d > 0.0 => reach.push_str(&format!(
+                        "; time series to t = {t} s of at most {d} s ({:.0}%)",
+                        100.0 * t / d
+                    )),
+                    (Some(t), _) => reach.push_str(&format!("; time series to t = {t} s")),
+                    (None, _) => {}
+                }
                 text.push_str(&format!("  started: point {index} ({id}): {reach}\n"));
             }
         }
@@ -222,7 +257,16 @@ mod tests {
         for step in [400, 800] {
             std::fs::write(c.join("checkpoints").join(crate::checkpoint::file_name(step)), b"").unwrap();
         }
+        // A partial time series whose last row is being written: the last complete row counts. (A stopped
+        // run's timeseries.csv is read the same way, after the partial file.)
+        std::fs::write(c.join("timeseries.csv"), "t_s,v_par_m_s\n0,0.1\n0.25,0.2\n").unwrap();
+        std::fs::write(
+            c.join("timeseries.csv.partial"),
+            "t_s,v_par_m_s\n0,0.1\n0.5,0.2\n0.75,0.",
+        )
+        .unwrap();
         std::fs::write(point("d").join("case.toml"), case.to_toml_string()).unwrap();
+        std::fs::write(point("d").join("timeseries.csv.partial"), "t_s,v_par_m_s\n").unwrap();
         let list: Vec<serde_json::Value> = ["a", "b", "c", "d", "e"]
             .iter()
             .enumerate()
@@ -244,11 +288,15 @@ mod tests {
                 &PointState::Failed,
                 &PointState::Started {
                     checkpoint_step: Some(800),
-                    total_steps: Some(1600)
+                    total_steps: Some(1600),
+                    recorded_s: Some(0.5),
+                    duration_s: Some(2.0)
                 },
                 &PointState::Started {
                     checkpoint_step: None,
-                    total_steps: Some(1600)
+                    total_steps: Some(1600),
+                    recorded_s: None,
+                    duration_s: Some(2.0)
                 },
                 &PointState::NotStarted,
             ]
@@ -260,16 +308,27 @@ mod tests {
             "{report}"
         );
         assert!(
-            report.contains("point 2 (c): checkpoint at step 800 of at most 1600 (50%)"),
+            report.contains(
+                "point 2 (c): checkpoint at step 800 of at most 1600 (50%); time series to t = 0.5 s of at most 2 s (25%)"
+            ),
             "{report}"
         );
-        assert!(report.contains("point 3 (d): no checkpoint yet"), "{report}");
+        assert!(report.contains("point 3 (d): no checkpoint yet\n"), "{report}");
         // The three unfinished and not failed points at the finished one's 2,400 s, on 2 cores: two rounds.
         assert!(
             report.contains("the 3 unfinished: about 2.0 CPU h at that mean, 1.3 h of wall time 2 at a time"),
             "{report}"
         );
         assert!(SweepStatus::of(&dir.join("points").join("a")).is_err());
+
+        std::fs::remove_file(c.join("timeseries.csv.partial")).unwrap();
+        assert!(matches!(
+            PointState::of(&c),
+            PointState::Started {
+                recorded_s: Some(0.25),
+                ..
+            }
+        ));
 
         // A summary without its CPU time counts as finished and stays out of the mean; a failed run's
         // failure.json is a failure; without sweep.json only the point directories are known.
