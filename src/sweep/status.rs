@@ -17,7 +17,7 @@ pub enum PointState {
     /// Started and not finished (running now, or stopped): the step of its newest checkpoint (None before
     /// the first) out of the most its case runs, and the simulated time (s) of the last row its time series
     /// holds so far out of its case's duration (s); None where a file does not say. A running point's time
-    /// series is ahead of its checkpoints (written every few hundred rows, it lags by a buffer's worth); a
+    /// series is ahead of its checkpoints (written through an 8 KiB buffer, it lags by some fifty rows); a
     /// stopped one resumes from the checkpoint.
     Started {
         checkpoint_step: Option<usize>,
