@@ -101,12 +101,14 @@ fn accelerated_coupling_converges_to_the_plain_loops_solution_in_fewer_iteration
     );
 }
 
-/// A coupling tolerance far below what the structural Newton tolerance resolves (1e-15 relative, where the
-/// structure resolves about 1e-8) cannot be met; once its iterations are spent the step is accepted at the
-/// structure's noise floor, and that answer is the fixed point's within the default tolerance, as a
-/// converged step is. The default coupler on the same step converges without it.
+/// A step whose iterations are spent with its change within what the structure resolves is accepted at the
+/// structure's noise floor, and that answer is the fixed point's within the default tolerance, as a converged
+/// step is. The default coupler on the same step converges without it. The tolerance here is one no residual
+/// meets (below zero), so that the iterations are spent whatever the machine's rounding: 1e-15, far below the
+/// structural Newton tolerance, was once enough, but on another machine the iteration reached 9.6e-16 in 15
+/// iterations and an exact fixed point (residual 0) in 19.
 #[test]
-fn a_tolerance_below_the_structures_resolution_is_met_at_its_noise_floor() {
+fn spent_iterations_within_the_structures_resolution_are_accepted_at_its_noise_floor() {
     let case = Case::default();
     let nodes = Beam::from_case(&case).unwrap().nodes();
     let params = coupling_params(&case, true);
@@ -120,7 +122,7 @@ fn a_tolerance_below_the_structures_resolution_is_met_at_its_noise_floor() {
         InterfaceAcceleration::None,
     );
     let too_tight = swimfsi::coupling::CouplingParams {
-        tolerance: 1e-15,
+        tolerance: -1.0,
         max_iterations: 20,
         ..params
     };
@@ -134,11 +136,10 @@ fn a_tolerance_below_the_structures_resolution_is_met_at_its_noise_floor() {
     let (_, default_report) = swimmer.solve_next_with(&mut Coupler::new(params, nodes), &carried);
     let error = relative_difference(&a, &exact);
     eprintln!(
-        "tolerance 1e-15: {} iterations, residual {:.2e}, at the noise floor: {}; error {error:.2e}",
+        "a tolerance never met: {} iterations, residual {:.2e}, at the noise floor: {}; error {error:.2e}",
         report.iterations, report.residual, report.at_noise_floor
     );
     assert!(report.at_noise_floor && report.iterations == 20);
-    assert!(report.residual > too_tight.tolerance);
     assert!(
         error <= params.tolerance,
         "noise-floor answer {error:e} off the fixed point"
