@@ -779,9 +779,8 @@ fn a_free_decay_is_fitted_from_two_model_periods_and_only_near_the_models_freque
     let start = 2.0 / f3;
     assert!(start < 1.0, "mode 3 at {f3} Hz");
     let run_of = |sigma: f64, f: f64| {
-        let (t, mut x) = damped(sigma, f, 0.0, case.numerics.dt, 8.0);
+        let (t, mut x) = damped(sigma, f, 5e-5, case.numerics.dt, 8.0);
         for (x, t) in x.iter_mut().zip(&t) {
-            *x += 5e-5 * (2.0 * PI * 1.1 * t).sin();
             if *t < start {
                 // A transient the fit must not see: twice as large, at a third of the frequency.
                 *x = 2.0 * (2.0 * PI * f / 3.0 * t).sin();
