@@ -322,3 +322,48 @@ fn the_step_phases_are_measured_when_asked_and_add_up_without_allocating() {
     assert!(measured.step_s > 0.0 && measured.step_s <= s.wall_time_s);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A straight body at rest under the feedback stays straight and still (no curvature, nothing to feed
+/// back), so its motion alone would pass the at-rest test at the first window. Where the straight body is
+/// linearly unstable ([`swimfsi::onset::case_growth_rate`] positive: the default gain and delay) the rule
+/// must not call it at rest, since any bend would grow; where it is stable (no gain) it must.
+#[test]
+fn a_still_body_is_at_rest_only_where_the_straight_body_is_linearly_stable() {
+    let text = r#"
+[structure]
+elements = 8
+[initial]
+curvature = 0.0
+[numerics]
+duration = 1.5
+stop = "quasi-steady"
+[analysis]
+window_steps = 400
+[output]
+checkpoint_interval = 0.0
+"#;
+    let unstable = case(text);
+    let growth = swimfsi::onset::case_growth_rate(&unstable).unwrap().unwrap();
+    assert!(
+        growth > 0.0,
+        "the default gain and delay destabilise the straight body: {growth}"
+    );
+    let mut stable = unstable.clone();
+    stable.actuation.feedback.gain = 0.0;
+    let decay = swimfsi::onset::case_growth_rate(&stable).unwrap().unwrap();
+    assert!(decay < 0.0, "without gain the damped body is stable: {decay}");
+    for (c, name, reason, rate) in [
+        (&unstable, "unstable", StopReason::Duration, growth),
+        (&stable, "stable", StopReason::AtRest, decay),
+    ] {
+        let dir = scratch(name);
+        let s = run_case(c, &run_options(&dir)).unwrap();
+        assert_eq!(s.stop_reason, reason, "{name}: {s:?}");
+        assert_eq!(s.linear_growth_rate_per_s, Some(rate));
+        assert!(
+            s.tail_amplitude_m <= c.numerics.rest_tolerance * c.structure.length,
+            "{name}: still"
+        );
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}

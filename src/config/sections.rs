@@ -241,12 +241,16 @@ pub struct Numerics {
     /// `stop = "quasi-steady"`: how closely the last analysis window and the one before must agree, relative
     /// to the signal (dimensionless, in (0, 1)): V-bar within this times the RMS of V_par over both windows,
     /// the tail's dominant frequency (at least [`crate::analysis::MIN_PERIODS`] periods in each window) and
-    /// its amplitude each within this times the larger of the two ([`crate::analysis::windows_agree`]).
+    /// its amplitude each within this times the larger of the two ([`crate::analysis::windows_agree`]);
+    /// and the trend of V_par over both windows projects at most this times that RMS of change from now to
+    /// twice the elapsed time ([`crate::analysis::projected_drift`]), so a run it stops is terminal, not
+    /// merely slow to change.
     pub steady_tolerance: f64,
     /// `stop = "quasi-steady"`: the body is at rest when, over the whole last analysis window, its speed |V|
     /// stays below this times L F1 and its tail's lateral displacement below this times L, neither growing
     /// from the window's first half to its second (dimensionless, in (0, 1); F1 =
-    /// `analysis.first_natural_frequency`).
+    /// `analysis.first_natural_frequency`); never where the linear analysis of the straight body finds it
+    /// unstable ([`crate::onset::case_growth_rate`] positive), since a bend too small to see still grows.
     pub rest_tolerance: f64,
     /// Bossak alpha_B, in [-1/3, 0].
     pub bossak_alpha: f64,
@@ -273,9 +277,11 @@ pub enum StopRule {
     /// At `numerics.duration`.
     Duration,
     /// At the check (every [`StopRule::check_every`] steps) at which the last analysis window and the one
-    /// before agree within `numerics.steady_tolerance` for the second time in a row (the paper's "until a
-    /// quasi-steady state is achieved"; [`crate::run::STEADY_CHECKS`]), or at which the body is at rest over
-    /// the last window (`numerics.rest_tolerance`); at `numerics.duration` at the latest.
+    /// before agree within `numerics.steady_tolerance`, and their trend projects no more change than that to
+    /// twice the elapsed time, for the second time in a row (the paper's "until a quasi-steady state is
+    /// achieved", in the terminal sense; [`crate::run::STEADY_CHECKS`]), or at which the body is at rest over
+    /// the last window (`numerics.rest_tolerance`; never a body whose straight shape is linearly unstable);
+    /// at `numerics.duration` at the latest.
     QuasiSteady,
 }
 

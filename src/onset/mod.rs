@@ -35,6 +35,25 @@ pub use model::{LinearModel, ModalProjection};
 pub use request::{OnsetRequest, TauGrid};
 pub use roots::{ModalDde, Root, scalar_roots};
 
+use crate::Case;
+use crate::config::ActuationKind;
+
+/// The growth rate (1/s) of the rightmost root of the case's own linear model at its damping, gain and
+/// delay, over [`request::DEFAULT_MODES`] modes: the straight body at rest, uncalibrated, without the wake's
+/// share (`swimfsi onset`'s default chart at one point). Positive: a small bend of the straight body grows,
+/// so a body that looks still is not at rest yet. `None` for an actuator other than the feedback.
+pub fn case_growth_rate(case: &Case) -> Result<Option<f64>, OnsetError> {
+    if case.actuation.kind != ActuationKind::Feedback {
+        return Ok(None);
+    }
+    let model = LinearModel::from_case(case, request::DEFAULT_MODES)?;
+    let fb = &case.actuation.feedback;
+    let roots = model
+        .system(case.structure.damping, fb.gain, fb.delay)
+        .rightmost_per_mode()?;
+    Ok(roots.iter().flatten().map(|r| r.growth_rate()).reduce(f64::max))
+}
+
 /// Errors of the onset analysis.
 #[derive(Debug, thiserror::Error)]
 pub enum OnsetError {

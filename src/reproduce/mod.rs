@@ -804,16 +804,16 @@ mod tests {
     }
 
     /// Every swept preset, full and quick, is a sweep whose cases validate, and the full ones run to the
-    /// maxima the README states: Fig. 4's 24 s, the feedback figures' 60 s and Fig. 5's 240 s (its slow
-    /// swimmers' time to settle, docs/reproduction.md, "The 60 s cap").
+    /// maxima the README states: Fig. 4's 24 s, the feedback figures' 300 s (their terminal states) and
+    /// Fig. 5's 240 s (its slow swimmers' time to settle, docs/reproduction.md, "The 60 s cap").
     #[test]
     fn every_swept_preset_is_a_sweep_of_valid_cases_with_its_stated_longest_run() {
         use super::preset;
         let full = [
             (Figure::Fig4, 24.0),
             (Figure::Fig5, 240.0),
-            (Figure::Fig6a, 60.0),
-            (Figure::Fig6b, 60.0),
+            (Figure::Fig6a, 300.0),
+            (Figure::Fig6b, 300.0),
         ];
         for (figure, longest) in full {
             for quick in [false, true] {
@@ -843,7 +843,7 @@ mod tests {
     }
 
     /// The full Fig. 6a preset's announcement: 180 points of 20.48 s (one window of 2^14 steps, after which a
-    /// body at rest stops) to 60 s each at the measured rate per simulated second, the wall time split over
+    /// body at rest stops) to 300 s each at the measured rate per simulated second, the wall time split over
     /// the jobs; at half the time step the points cost twice as much.
     #[test]
     fn the_fig6a_preset_announces_its_cpu_time_from_its_points_durations_and_time_step() {
@@ -852,7 +852,7 @@ mod tests {
         let sweep = crate::sweep::Sweep::from_toml_str(text, "fig6a", None).unwrap();
         let out = std::path::Path::new("unused");
         let announce = ExpectedCost::new(Figure::Fig6a, out, &sweep, 2, None);
-        let (points, window_s, duration_s) = (180.0, 16384.0 * 0.00125, 60.0);
+        let (points, window_s, duration_s) = (180.0, 16384.0 * 0.00125, 300.0);
         let says = announce.estimate(180);
         for expected in [
             hours_or_minutes(points * window_s * CPU_PER_SIMULATED_SECOND),

@@ -71,7 +71,7 @@ use stopping::{Stopper, halves_agree};
 use crate::Case;
 use crate::analysis::{
     BudgetReport, EnergyBudget, HeaveResponse, MIN_PERIODS, SwimmingMetrics, WindowSummary, heave_response,
-    summarise_window,
+    projected_drift, summarise_window,
 };
 use crate::checkpoint::{self, CheckpointError};
 use crate::cost::{StepCost, run_cpu_time};
@@ -175,6 +175,11 @@ pub struct RunSummary {
     pub quasi_steady: bool,
     /// Periods of the dominant frequency the analysis window holds (f times the window's duration).
     pub window_periods: f64,
+    /// The change of V-bar that the trend of V_par over the last two analysis windows projects from the end
+    /// of the run to twice its time, relative to the RMS of V_par over them ([`projected_drift`], the
+    /// quasi-steady rule's terminal test; dimensionless). `None` when the run kept fewer than two windows
+    /// (`numerics.stop = "duration"`, or a run shorter than two windows).
+    pub projected_drift: Option<f64>,
     /// Why the figures above may not be results: a time step that does not resolve the modes the run can
     /// excite (run anyway with `numerics.allow_under_resolved`), a window too short to judge. Empty when
     /// nothing is known to be wrong.
@@ -222,6 +227,10 @@ pub struct RunSummary {
     pub coupling_iterations_max: usize,
     /// Feedback delay over T1 (when the actuator is feedback).
     pub delay_over_t1: Option<f64>,
+    /// The growth rate of the straight body's rightmost linear mode at the case's damping, gain and delay
+    /// (1/s; [`crate::onset::case_growth_rate`]), when the actuator is feedback: positive, the straight body
+    /// is unstable, and the quasi-steady rule never judges it at rest.
+    pub linear_growth_rate_per_s: Option<f64>,
     /// Heave rig only (`actuation.kind = "heave"` with A > 0): A_tail / A_head, half the peak-to-peak
     /// excursion of the tail node's absolute y over the analysis window divided by the heave amplitude A
     /// (dimensionless; see [`HeaveResponse`]).
@@ -586,7 +595,17 @@ fn drive(
     let total = case.total_steps();
     let window = case.analysis.window_steps;
     let mut checkpoints = Checkpointer::new(case, out);
-    let mut stopper = Stopper::new(case);
+    let (linear_growth, growth_warning) = match crate::onset::case_growth_rate(case) {
+        Ok(g) => (g, None),
+        Err(e) => (
+            None,
+            Some(format!(
+                "the linear growth rate of the straight body is not known ({e}): the at-rest stop trusts the motion \
+                 alone"
+            )),
+        ),
+    };
+    let mut stopper = Stopper::new(case, linear_growth);
     let progress = options.progress.as_deref().unwrap_or(&());
     if case.output.step_cost {
         sim.measure_cost(true);
@@ -675,6 +694,7 @@ fn drive(
     let t1 = 1.0 / case.analysis.first_natural_frequency;
     let window_periods = w.frequency_hz * window as f64 * case.numerics.dt;
     let mut warnings = resolution_warnings(case);
+    warnings.extend(growth_warning);
     if window_periods < MIN_PERIODS {
         warnings.push(format!(
             "the analysis window (analysis.window_steps = {window} steps, {} s) holds {} periods of the dominant \
@@ -712,6 +732,10 @@ fn drive(
         mean_velocity_halves: w.mean_velocity_halves,
         quasi_steady: halves_agree(&last_window(&h.v_par), w.mean_velocity_halves) && window_periods >= MIN_PERIODS,
         window_periods,
+        projected_drift: (h.v_par.len() >= 2 * window).then(|| {
+            let both = h.unrolled_last(&h.v_par, 2 * window);
+            projected_drift(&both, case.numerics.dt, w.frequency_hz, steps as f64 * case.numerics.dt)
+        }),
         warnings,
         frequency_hz: w.frequency_hz,
         period_s: w.period_s,
@@ -733,6 +757,7 @@ fn drive(
         coupling_iterations_max: tally.iterations_max,
         delay_over_t1: (case.actuation.kind == crate::config::ActuationKind::Feedback)
             .then(|| case.actuation.feedback.delay / t1),
+        linear_growth_rate_per_s: linear_growth,
         amplitude_ratio: rig.map(|r| r.amplitude_ratio),
         amplitude_ratio_harmonic: rig.and_then(|r| r.amplitude_ratio_harmonic),
         metrics: energetics.metrics,
