@@ -264,13 +264,13 @@ fn the_default_cases_point_id_is_the_recorded_one() {
     assert_eq!(swimfsi::sweep::point_id(&swimfsi::Case::default()), "dacdf21d6163345c");
 }
 
-/// Point 0 of the full Fig. 6a preset, as the sweep of the binary of issue 18's new coarsening default named
-/// its directory.
+/// Point 0 of the full Fig. 6a preset (300 s at most, 0.5% tolerance: the terminal states), as its sweep
+/// names the directory. A change of the preset's case makes new points, as a new default does.
 #[test]
 fn the_fig6a_presets_first_point_id_is_the_recorded_one() {
     let text = include_str!("../src/reproduce/presets/fig6a.toml");
     let sweep = swimfsi::sweep::Sweep::from_toml_str(text, "fig6a", None).unwrap();
-    assert_eq!(sweep.points[0].id, "4a4283d6462c2b72");
+    assert_eq!(sweep.points[0].id, "4f1022e63b590d55");
 }
 
 /// Point 2 of the full Fig. 5 preset (1.0 Hz, eta = 0.005 s, 240 s at most), as `results/fig5` names its

@@ -43,6 +43,10 @@ pub struct RunLabels {
     pub swims: bool,
     /// When its final mode took over (s), `None` when it did not (see the module docs).
     pub takeover_s: Option<f64>,
+    /// How it ended, with the evidence ([`super::terminal::classify_end`]); `None` for labels written before
+    /// it was classified, or by [`label_run`] alone.
+    #[serde(default)]
+    pub end: Option<super::terminal::EndReport>,
 }
 
 /// A number that JSON wrote as null because it was not finite.
@@ -86,6 +90,7 @@ pub fn label_run(mean_velocity: f64, frequency_hz: f64, series: &SampledRun, nat
         frequency_over_f1: natural_hz.first().map_or(f64::NAN, |f1| frequency_hz / f1),
         swims: mean_velocity > SWIMMING_SPEED,
         takeover_s,
+        end: None,
     }
 }
 
@@ -108,19 +113,34 @@ mod tests {
     /// Labels written to JSON read back the same, a missing frequency (NaN, JSON's null) included.
     #[test]
     fn labels_survive_json() {
+        use super::super::terminal::{EndReport, EndState};
+        let end = EndReport {
+            state: EndState::Settling,
+            trend_per_s: Some(1e-4),
+            projected_drift: Some(0.02),
+            settles_at_s: Some(420.0),
+            growth_wait_s: None,
+            second_frequency_hz: None,
+            frequency_ratio: None,
+        };
         let labels = RunLabels {
             mode: Some(2),
             frequency_over_f1: 2.9814,
             swims: true,
             takeover_s: Some(12.5),
+            end: Some(end),
         };
         let back: RunLabels = serde_json::from_str(&serde_json::to_string(&labels).unwrap()).unwrap();
         assert_eq!(back, labels);
+        // Labels kept before the end was classified read back without one.
+        let old = r#"{"mode":1,"frequency_over_f1":1.0,"swims":true,"takeover_s":null}"#;
+        assert_eq!(serde_json::from_str::<RunLabels>(old).unwrap().end, None);
         let none = RunLabels {
             mode: None,
             frequency_over_f1: f64::NAN,
             swims: false,
             takeover_s: None,
+            end: None,
         };
         let text = serde_json::to_string(&none).unwrap();
         assert!(text.contains("\"frequency_over_f1\":null"), "{text}");

@@ -11,6 +11,7 @@ pub mod labels;
 mod spectrum;
 mod stopping;
 pub mod swimming;
+pub mod terminal;
 
 pub use energy::{BudgetReport, EnergyBudget, PowerForces, StepEnergetics};
 pub use spectrum::{Spectrum, dominant_frequency};

@@ -4,7 +4,9 @@
 
 use crate::Case;
 use crate::analysis::METRIC_NAMES;
+use crate::analysis::compare::SampledRun;
 use crate::analysis::labels::{RunLabels, SWIMMING_SPEED, label_run, window_rise};
+use crate::analysis::terminal::{EndContext, EndReport, classify_end};
 use crate::coupling::fluid_loaded_frequencies;
 use crate::plot::{Marker, MarkerShape};
 use crate::sweep::Sweep;
@@ -29,7 +31,7 @@ pub struct LabelledPoint {
 
 /// The header of `labels.csv` after the swept keys, before the swimming metrics ([`METRIC_NAMES`]; empty where
 /// null).
-const LABEL_COLUMNS: [&str; 13] = [
+const LABEL_COLUMNS: [&str; 21] = [
     "mean_velocity",
     "frequency_hz",
     "frequency_over_f1",
@@ -41,6 +43,14 @@ const LABEL_COLUMNS: [&str; 13] = [
     "takeover_s",
     "stop_reason",
     "stopped_at_s",
+    "end_state",
+    "trend_per_s",
+    "projected_drift",
+    "settles_at_s",
+    "linear_growth_rate_per_s",
+    "growth_wait_s",
+    "second_frequency_hz",
+    "frequency_ratio",
     "wake_particles",
     "cpu_time_s",
 ];
@@ -86,12 +96,9 @@ pub fn label_points(sweep: &Sweep, out: &Path) -> anyhow::Result<Vec<LabelledPoi
             true => {
                 let (series, summary) = super::load_run(&dir, f64::INFINITY)?;
                 let number = |k: &str| summary[k].as_f64().unwrap_or(f64::NAN);
-                let labels = label_run(
-                    number("mean_velocity"),
-                    number("frequency_hz"),
-                    &series,
-                    natural.of(&p.case)?,
-                );
+                let natural_hz = natural.of(&p.case)?;
+                let mut labels = label_run(number("mean_velocity"), number("frequency_hz"), &series, natural_hz);
+                labels.end = Some(end_of(&series, &summary, &p.case, natural_hz));
                 let json = serde_json::to_string(&labels).expect("labels serialise");
                 crate::io::write_atomic(&kept, json.as_bytes())
                     .with_context(|| format!("writing {}", kept.display()))?;
@@ -130,6 +137,7 @@ pub fn label_points(sweep: &Sweep, out: &Path) -> anyhow::Result<Vec<LabelledPoi
             number(&p.summary["mean_velocity"]),
         );
         let l = &p.labels;
+        let end = |f: fn(&EndReport) -> Option<f64>| optional(l.end.as_ref().and_then(f).map(|v| v.to_string()));
         let row = [
             field("mean_velocity"),
             field("frequency_hz"),
@@ -142,6 +150,14 @@ pub fn label_points(sweep: &Sweep, out: &Path) -> anyhow::Result<Vec<LabelledPoi
             optional(l.takeover_s.map(|t| t.to_string())),
             field("stop_reason"),
             field("stopped_at_s"),
+            optional(l.end.map(|e| e.state.name().to_string())),
+            end(|e| e.trend_per_s),
+            end(|e| e.projected_drift),
+            end(|e| e.settles_at_s),
+            field("linear_growth_rate_per_s"),
+            end(|e| e.growth_wait_s),
+            end(|e| e.second_frequency_hz),
+            end(|e| e.frequency_ratio),
             field("wake_particles"),
             field("cpu_time_s"),
         ];
@@ -153,6 +169,33 @@ pub fn label_points(sweep: &Sweep, out: &Path) -> anyhow::Result<Vec<LabelledPoi
     let path = out.join("labels.csv");
     crate::io::write_atomic(&path, csv.as_bytes()).with_context(|| format!("writing {}", path.display()))?;
     Ok(points)
+}
+
+/// Whether a point's marker is filled: it reached its terminal state ([`crate::analysis::terminal::EndState::is_terminal`]), or, labelled
+/// before the end was classified, its summary's window was quasi-steady.
+fn settled(p: &LabelledPoint) -> bool {
+    match &p.labels.end {
+        Some(end) => end.state.is_terminal(),
+        None => p.summary["quasi_steady"].as_bool() == Some(true),
+    }
+}
+
+/// How the run of a finished point ended ([`classify_end`]), from its time series (`series`, as written:
+/// every `output.timeseries_every` steps), its summary and its case.
+fn end_of(series: &SampledRun, summary: &serde_json::Value, case: &Case, natural_hz: &[f64]) -> EndReport {
+    let window_steps = summary["window_steps"]
+        .as_u64()
+        .unwrap_or(case.analysis.window_steps as u64) as usize;
+    let context = EndContext {
+        stop_reason: summary["stop_reason"].as_str().unwrap_or("duration"),
+        window: window_steps / case.output.timeseries_every.max(1),
+        tolerance: case.numerics.steady_tolerance,
+        linear_growth: summary["linear_growth_rate_per_s"].as_f64(),
+        rest_tail: case.numerics.rest_tolerance * case.structure.length,
+        length: case.structure.length,
+        natural_hz,
+    };
+    classify_end(&series.v_par, &series.tail_lateral, series.dt, series.end_s(), &context)
 }
 
 /// Replaces the chart's curves by those of the swimming points of each group, broken at the points that do not
@@ -220,7 +263,7 @@ fn mode_legend() -> Vec<(String, MarkerShape)> {
 
 /// Draws the labelled points of the sweep in `out` in the (Sw, Re) plane ([`re_sw_chart`], with Gazzola et
 /// al.'s two laws fitted to them) into `stem.{png,svg}`, each marker's shape its mode ([`marker_shape`]), its
-/// colour its group's, filled when the window is quasi-steady. `Ok(None)` when no point has both numbers.
+/// colour its group's, filled when the point reached its terminal state ([`settled`]). `Ok(None)` when no point has both numbers.
 pub fn plot_labelled_re_sw(
     out: &Path,
     stem: &Path,
@@ -244,7 +287,7 @@ pub fn plot_labelled_re_sw(
             at,
             shape: marker_shape(&p.labels),
             color: k.map_or((0, 0, 0), |k| groups[k].1),
-            filled: p.summary["quasi_steady"].as_bool() == Some(true),
+            filled: settled(p),
             size: 5,
         });
     }
@@ -270,7 +313,7 @@ pub fn plot_labelled(
 const CROSS_ROW: f64 = 0.03;
 
 /// The chart of `curves` of the sweep in `out` with a marker per labelled point: its shape the mode
-/// ([`marker_shape`]), its colour its curve's, filled when the window is quasi-steady.
+/// ([`marker_shape`]), its colour its curve's, filled when the point reached its terminal state ([`settled`]).
 ///
 /// `gait_only`: the y value belongs to a swimming gait (the period of Fig. 7), so it is drawn for the points
 /// that swim only, as curves broken where a point does not; those are crosses below the x axis, a row per
@@ -306,7 +349,7 @@ fn labelled_chart(
             at: (p.values[0] * curves.x_scale, y),
             shape: marker_shape(&p.labels),
             color: k.map_or((0, 0, 0), |k| groups[k].1),
-            filled: p.summary["quasi_steady"].as_bool() == Some(true),
+            filled: settled(p),
             size: 5,
         });
     }
@@ -342,7 +385,7 @@ mod tests {
         let summary = serde_json::json!({
             "mean_velocity": v_bar, "mean_velocity_halves": [0.9 * v_bar, 1.1 * v_bar],
             "frequency_hz": f_late_hz, "period_over_t1": 1.0,
-            "quasi_steady": quasi_steady, "stop_reason": "duration", "stopped_at_s": 30.0,
+            "quasi_steady": quasi_steady, "stop_reason": "duration", "stopped_at_s": 30.0, "window_steps": 8000,
             "wake_particles": 1000, "cpu_time_s": 1.5,
             "strouhal": 0.3 / v_bar, "cost_of_transport_j_per_kg_m": null,
         });
@@ -384,6 +427,12 @@ mod tests {
             "{at}"
         );
         assert_eq!((rows[3][mode].as_str(), rows[3][swims].as_str()), ("1", "false"));
+        // Two 10 s windows (8,000 steps a window, a row every 8): every point's last two windows pass the
+        // rule's own tests (the one that changed mode at 15 s beats at F2 in most of the window before), so
+        // each is quasi-steady though the duration ended it.
+        let end = col("end_state");
+        let ends: Vec<&str> = rows[1..].iter().map(|r| r[end].as_str()).collect();
+        assert_eq!(ends, ["quasi-steady"; 3]);
         assert!(rows[1][takeover].is_empty() && rows[3][takeover].is_empty());
         let ratio: f64 = rows[2][col("frequency_over_f1")].parse().unwrap();
         assert!((ratio - f2 / f1).abs() < 1e-12);
