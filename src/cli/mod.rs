@@ -161,8 +161,9 @@ enum Command {
         #[arg(long)]
         jobs: Option<usize>,
     },
-    /// Copy a result directory (a run's, a sweep's, a swept figure's) without its time series, checkpoints
-    /// and snapshots, and of a sweep only its finished and failed points: what a sweep needs to be drawn again
+    /// Copy a result directory (a run's, a sweep's, a swept figure's) without its time series (a decimated one,
+    /// every 16th row of six columns, in its place), checkpoints and snapshots, and of a sweep only its
+    /// finished and failed points: what a sweep needs to be drawn again
     /// and continued elsewhere (the way `results/` keeps the paper's sweeps). DEST must be new, empty, or an
     /// earlier copy of the same result.
     Keep {

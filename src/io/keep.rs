@@ -8,6 +8,11 @@
 //! a finished point (about 3 MB for the default case: its analysis window's samples of the motion, the
 //! energetics and the body's shape).
 //!
+//! In place of each time series the copy holds a decimated one ([`DECIMATED_SERIES`]): every
+//! [`DECIMATE_EVERY`]th row of the columns [`DECIMATED_COLUMNS`] to six significant digits, about 85 kB for
+//! a 300 s run at the default output rate (a row every 8 steps), so that the trends, window means and
+//! energetics the documents quote from a run stay recomputable from what is kept.
+//!
 //! Of a sweep, only the points that have finished or failed are copied: one still running (or stopped with
 //! a checkpoint, which is left out) would be a case file and nothing else, a point that reads as started
 //! in the copy though nothing of its run is there; the copy runs it from the start when continued.
@@ -32,6 +37,56 @@ pub const LEFT_OUT: [&str; 6] = [
     "snapshots",
     "snapshots.pvd",
 ];
+
+/// The decimated time series a kept copy holds beside where `timeseries.csv` was.
+pub const DECIMATED_SERIES: &str = "timeseries_decimated.csv";
+
+/// Rows of the time series per row of the decimated one: the first row and every this-many after it.
+pub const DECIMATE_EVERY: usize = 16;
+
+/// The columns of the time series the decimated one keeps, those of them the series has, in this order.
+pub const DECIMATED_COLUMNS: [&str; 6] = [
+    "t_s",
+    "x_cm_m",
+    "v_par_m_s",
+    "tail_lateral_m",
+    "power_actuator_w_per_m",
+    "power_fluid_w_per_m",
+];
+
+/// The decimated copy of a time series' CSV text ([`DECIMATED_COLUMNS`], every [`DECIMATE_EVERY`]th row,
+/// six significant digits); `None` when the header names none of the columns. A field that is not a
+/// number is copied as it is.
+pub fn decimate_series(text: &str) -> Option<String> {
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next()?.split(',').collect();
+    let columns: Vec<(usize, &str)> = DECIMATED_COLUMNS
+        .iter()
+        .filter_map(|c| header.iter().position(|h| h == c).map(|i| (i, *c)))
+        .collect();
+    if columns.is_empty() {
+        return None;
+    }
+    let mut out = columns.iter().map(|c| c.1).collect::<Vec<_>>().join(",");
+    out.push('\n');
+    for line in lines.step_by(DECIMATE_EVERY) {
+        let fields: Vec<&str> = line.split(',').collect();
+        let row: Vec<String> = columns
+            .iter()
+            .map(|&(i, _)| {
+                let field = fields.get(i).copied().unwrap_or("");
+                match field.parse::<f64>() {
+                    Ok(v) if v == 0.0 => "0".to_string(),
+                    Ok(v) => format!("{v:.5e}"),
+                    Err(_) => field.to_string(),
+                }
+            })
+            .collect();
+        out.push_str(&row.join(","));
+        out.push('\n');
+    }
+    Some(out)
+}
 
 /// What [`keep`] copied.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -133,6 +188,14 @@ fn copy_dir(src: &Path, dest: &Path, unfinished: &dyn Fn(&Path) -> bool, kept: &
         let from = entry.path();
         if LEFT_OUT.contains(&name.as_str()) {
             kept.left_out += 1;
+            if name == "timeseries.csv" && from.is_file() {
+                let text = fs::read_to_string(&from).map_err(io_err(&from))?;
+                if let Some(decimated) = decimate_series(&text) {
+                    write_atomic(&dest.join(DECIMATED_SERIES), decimated.as_bytes())?;
+                    kept.files += 1;
+                    kept.bytes += decimated.len() as u64;
+                }
+            }
             continue;
         }
         // A write in progress ([`write_atomic`]'s temporary file).
@@ -180,10 +243,15 @@ mod tests {
             "summary.json",
             "labels.json",
             "final.ckpt",
-            "timeseries.csv",
         ] {
             fs::write(point.join(f), f).unwrap();
         }
+        let mut series = String::from("t_s,x_cm_m,v_par_m_s,coupling_iterations,tail_lateral_m\n");
+        for i in 0..40 {
+            let t = i as f64 * 0.01;
+            series.push_str(&format!("{t},{},{},5,{}\n", 0.5 - t, 1.0 / 3.0 + t, -0.0));
+        }
+        fs::write(point.join("timeseries.csv"), series).unwrap();
         fs::write(point.join("checkpoints/step-1.ckpt"), "state").unwrap();
         let running = at.join("points/bbbb");
         fs::create_dir_all(&running).unwrap();
@@ -200,7 +268,7 @@ mod tests {
         let (src, dest) = (scratch("src"), scratch("dest"));
         sweep_dir(&src);
         let kept = keep(&src, &dest).unwrap();
-        assert_eq!(kept.files, 9);
+        assert_eq!(kept.files, 10, "nine files and the decimated series");
         assert_eq!(kept.left_out, 3);
         assert_eq!(kept.unfinished, 1);
         assert_eq!(read_marker(&dest), read_marker(&src));
@@ -213,6 +281,17 @@ mod tests {
         ] {
             assert_eq!(fs::read(dest.join(f)).unwrap(), fs::read(src.join(f)).unwrap(), "{f}");
         }
+        // The decimated series: rows 0, 16 and 32 of the kept columns, to six digits.
+        let decimated = fs::read_to_string(dest.join("points/aaaa").join(DECIMATED_SERIES)).unwrap();
+        let rows: Vec<&str> = decimated.lines().collect();
+        assert_eq!(rows[0], "t_s,x_cm_m,v_par_m_s,tail_lateral_m");
+        assert_eq!(rows.len(), 4);
+        let values: Vec<f64> = rows[2].split(',').map(|v| v.parse().unwrap()).collect();
+        let expected = [0.16, 0.5 - 0.16, 1.0 / 3.0 + 0.16, 0.0];
+        for (v, e) in values.iter().zip(expected) {
+            assert!((v - e).abs() <= 5e-6 * e.abs(), "{v} against {e}");
+        }
+        assert_eq!(rows[1].split(',').last(), Some("0"));
         for f in [
             "points/aaaa/timeseries.csv",
             "points/aaaa/final.ckpt",
