@@ -237,13 +237,7 @@ mod tests {
         for f in ["results.csv", "labels.csv", "sweep.json", "fig.png"] {
             fs::write(at.join(f), f).unwrap();
         }
-        for f in [
-            "case.toml",
-            "point.json",
-            "summary.json",
-            "labels.json",
-            "final.ckpt",
-        ] {
+        for f in ["case.toml", "point.json", "summary.json", "labels.json", "final.ckpt"] {
             fs::write(point.join(f), f).unwrap();
         }
         let mut series = String::from("t_s,x_cm_m,v_par_m_s,coupling_iterations,tail_lateral_m\n");

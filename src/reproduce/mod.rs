@@ -37,6 +37,7 @@ impl Watch {
     }
 }
 
+pub mod counts;
 mod fig2;
 mod sensitivity;
 mod swept;
