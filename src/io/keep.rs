@@ -76,7 +76,7 @@ pub fn decimate_series(text: &str) -> Option<String> {
             .map(|&(i, _)| {
                 let field = fields.get(i).copied().unwrap_or("");
                 match field.parse::<f64>() {
-                    Ok(v) if v == 0.0 => "0".to_string(),
+                    Ok(0.0) => "0".to_string(),
                     Ok(v) => format!("{v:.5e}"),
                     Err(_) => field.to_string(),
                 }
@@ -285,7 +285,7 @@ mod tests {
         for (v, e) in values.iter().zip(expected) {
             assert!((v - e).abs() <= 5e-6 * e.abs(), "{v} against {e}");
         }
-        assert_eq!(rows[1].split(',').last(), Some("0"));
+        assert_eq!(rows[1].split(',').next_back(), Some("0"));
         for f in [
             "points/aaaa/timeseries.csv",
             "points/aaaa/final.ckpt",
