@@ -470,12 +470,13 @@ struct OnsetCommand {
     args: crate::cli::onset::Args,
 }
 
-/// The title of a swept figure drawn from `finished` of its `total` points: a sweep drawn before it is
-/// complete says so on its face.
+/// The title of a swept figure drawn from `finished` of its `total` points: what it is (swimfsi's run of the
+/// figure's sweep, not a verdict on the reproduction, which docs/reproduction.md gives), and a sweep drawn
+/// before it is complete says so on its face.
 fn swept_title(figure: Figure, finished: usize, total: usize) -> String {
     match finished == total {
-        true => format!("{figure:?} (reproduced)"),
-        false => format!("{figure:?} (reproduced; {finished} of {total} points finished)"),
+        true => format!("{figure:?}: swimfsi's sweep, all {total} points"),
+        false => format!("{figure:?}: swimfsi's sweep, {finished} of {total} points finished"),
     }
 }
 
@@ -836,10 +837,10 @@ mod tests {
 
     #[test]
     fn a_partly_finished_sweep_is_titled_as_one() {
-        assert_eq!(swept_title(Figure::Fig5, 81, 81), "Fig5 (reproduced)");
+        assert_eq!(swept_title(Figure::Fig5, 81, 81), "Fig5: swimfsi's sweep, all 81 points");
         assert_eq!(
             swept_title(Figure::Fig6b, 60, 300),
-            "Fig6b (reproduced; 60 of 300 points finished)"
+            "Fig6b: swimfsi's sweep, 60 of 300 points finished"
         );
     }
 

@@ -359,7 +359,7 @@ fn labelled_chart(
             chart.x_range.0 + 0.2 * (chart.x_range.1 - chart.x_range.0),
             chart.y_range.1 - 0.04 * (chart.y_range.1 - chart.y_range.0),
         ),
-        text: "hollow: window not quasi-steady".into(),
+        text: "hollow: not at its terminal state".into(),
         size: 18,
         color: (90, 90, 90),
     });
@@ -477,7 +477,7 @@ mod tests {
         };
         let files = plot_labelled(&out, &out.join("fig"), "test", &curves, &points, false).unwrap();
         let svg = std::fs::read_to_string(&files[1]).unwrap();
-        for text in ["mode 1", "mode 2", "mode 3+", "hollow: window not quasi-steady"] {
+        for text in ["mode 1", "mode 2", "mode 3+", "hollow: not at its terminal state"] {
             assert!(svg.contains(text), "{text}");
         }
         assert!(std::fs::read(&files[0]).unwrap().starts_with(b"\x89PNG"));
