@@ -364,7 +364,8 @@ fn read_results(py: Python<'_>, path: &std::path::Path) -> PyResult<Py<PyDict>> 
 /// reproduce`), as `sweep` returns them: results.csv as a dict of arrays (one entry per point, `status`
 /// "finished", "failed" or "missing"), and under `labels`, when the directory has one, labels.csv (one entry
 /// per finished point: `mode`, the bending mode it swims in, `swims`, `quasi_steady`, `window_rise`,
-/// `takeover_s`, ...; docs/reproduction.md). ValueError for a directory that is not a sweep's.
+/// `takeover_s`, `end_state` (how its run ended: terminal or which way not) with its evidence, ...;
+/// docs/reproduction.md). ValueError for a directory that is not a sweep's.
 #[pyfunction]
 pub fn results(py: Python<'_>, dir: PathBuf) -> PyResult<Py<PyDict>> {
     // Sweeps committed before the marker have none: the table itself is what is needed.
