@@ -120,6 +120,10 @@ enum Command {
         /// running elsewhere, or stopped), and say what the rest would cost.
         #[arg(long)]
         finished_only: bool,
+        /// Fig. 5, 6a, 6b, 7: draw the finished points of this sweep directory of the same figure faintly
+        /// under the figure's own (e.g. `results/fig6a`, the 60 s sweep, under the terminal states).
+        #[arg(long)]
+        beside: Option<PathBuf>,
     },
     /// Stability chart of the reduced delayed oscillator (the paper's Fig. 8) by semi-discretization,
     /// checked against the D-subdivision: writes stability.csv, chart.json, chart.png, chart.svg.
@@ -226,6 +230,7 @@ pub fn main() -> ExitCode {
             quick,
             jobs,
             finished_only,
+            beside,
         } => {
             // Only what runs simulations takes the signals: elsewhere the first Ctrl-C ends the process.
             let stop = match !finished_only && figure.runs_simulations() {
@@ -239,6 +244,7 @@ pub fn main() -> ExitCode {
                     quick,
                     jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())),
                     finished_only,
+                    beside.as_deref(),
                     &crate::reproduce::Watch {
                         progress: Some(progress::PointProgress::shared()),
                         stop,

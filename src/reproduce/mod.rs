@@ -332,7 +332,8 @@ impl SweepProgress for ExpectedCost {
     }
 }
 
-/// Reproduces `figure` into `out` with `jobs` parallel runs; returns the text to show (the table of Table 1,
+/// Reproduces `figure` into `out` with `jobs` parallel runs (a swept figure drawn over the faint curves of the
+/// sweep directory `beside`, if given); returns the text to show (the table of Table 1,
 /// of Fig. 4's peaks, of the sensitivity and of the wake accuracy, empty for the others). `finished_only`
 /// (the swept items: Fig. 4, 5, 6a, 6b, 7 and the sensitivity) runs no point and draws the finished ones.
 pub fn reproduce(
@@ -341,9 +342,22 @@ pub fn reproduce(
     quick: bool,
     jobs: usize,
     finished_only: bool,
+    beside: Option<&Path>,
     watch: &Watch,
 ) -> anyhow::Result<String> {
     let swept = preset(figure, quick).is_some() || figure == Figure::Sensitivity;
+    if let Some(dir) = beside {
+        let drawn = matches!(figure, Figure::Fig5 | Figure::Fig6a | Figure::Fig6b | Figure::Fig7);
+        if !drawn {
+            bail!("--beside: {figure:?} has no swept curves to draw beside; it applies to fig5, fig6a, fig6b and fig7");
+        }
+        if !dir.join("results.csv").is_file() {
+            bail!(
+                "--beside {}: no results.csv there; give a sweep directory of the same figure (e.g. results/fig6a)",
+                dir.display()
+            );
+        }
+    }
     if finished_only && !swept {
         bail!(
             "--finished-only: {figure:?} is not a sweep; it applies to fig4, fig5, fig6a, fig6b, fig7 and sensitivity"
@@ -404,6 +418,7 @@ pub fn reproduce(
                 &curves,
                 &points,
                 figure == Figure::Fig7,
+                beside,
             )?;
             // The energetics of the same points, drawn where their summaries have them.
             for metric in REPRODUCED_METRICS {
@@ -424,6 +439,7 @@ pub fn reproduce(
                     &curves,
                     &points,
                     true,
+                    beside,
                 )?;
             }
             swept::plot_labelled_re_sw(
@@ -761,12 +777,12 @@ mod tests {
     fn finished_only_runs_nothing_and_says_why_it_cannot_draw() {
         let out = std::env::temp_dir().join(format!("swimfsi-finished-only-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&out);
-        let e = reproduce(Figure::Fig2, &out, true, 1, true, &Watch::default())
+        let e = reproduce(Figure::Fig2, &out, true, 1, true, None, &Watch::default())
             .unwrap_err()
             .to_string();
         assert!(e.contains("--finished-only") && e.contains("not a sweep"), "{e}");
         assert!(!out.exists(), "a refused item wrote {}", out.display());
-        let e = reproduce(Figure::Fig6a, &out, true, 1, true, &Watch::default())
+        let e = reproduce(Figure::Fig6a, &out, true, 1, true, None, &Watch::default())
             .unwrap_err()
             .to_string();
         assert!(e.contains("--finished-only") && e.contains("no point"), "{e}");
@@ -837,7 +853,10 @@ mod tests {
 
     #[test]
     fn a_partly_finished_sweep_is_titled_as_one() {
-        assert_eq!(swept_title(Figure::Fig5, 81, 81), "Fig5: swimfsi's sweep, all 81 points");
+        assert_eq!(
+            swept_title(Figure::Fig5, 81, 81),
+            "Fig5: swimfsi's sweep, all 81 points"
+        );
         assert_eq!(
             swept_title(Figure::Fig6b, 60, 300),
             "Fig6b: swimfsi's sweep, 60 of 300 points finished"

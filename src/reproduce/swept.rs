@@ -296,7 +296,9 @@ pub fn plot_labelled_re_sw(
     Ok(Some(vec![stem.with_extension("png"), stem.with_extension("svg")]))
 }
 
-/// Draws `curves` of the sweep in `out` into `stem.{png,svg}` ([`labelled_chart`]).
+/// Draws `curves` of the sweep in `out` into `stem.{png,svg}` ([`labelled_chart`]), with the finished points
+/// of the sweep directory `beside` (another sweep of the same figure: the 60 s sweep under a terminal one)
+/// drawn faintly under them ([`add_beside`]).
 pub fn plot_labelled(
     out: &Path,
     stem: &Path,
@@ -304,9 +306,50 @@ pub fn plot_labelled(
     curves: &SweepCurves,
     points: &[LabelledPoint],
     gait_only: bool,
+    beside: Option<&Path>,
 ) -> anyhow::Result<Vec<PathBuf>> {
-    labelled_chart(out, title, curves, points, gait_only)?.write_png_and_svg(stem)?;
+    let mut chart = labelled_chart(out, title, curves, points, gait_only)?;
+    if let Some(dir) = beside {
+        add_beside(&mut chart, dir, curves)?;
+    }
+    chart.write_png_and_svg(stem)?;
     Ok(vec![stem.with_extension("png"), stem.with_extension("svg")])
+}
+
+/// How far a faint colour is mixed towards white (0: the colour, 1: white).
+const FAINT: f64 = 0.65;
+
+/// Adds the curves of the sweep directory `dir` ([`sweep_curves_chart`] of its results.csv) to `chart`,
+/// under its own and in the same colours mixed towards white ([`FAINT`]), thin, with one legend entry that
+/// names the directory; the axes stay the chart's. Nothing where its results.csv has no column of the curves'
+/// quantity (a sweep of before the energetics, under a cost-of-transport chart).
+fn add_beside(chart: &mut crate::plot::LineChart, dir: &Path, curves: &SweepCurves) -> anyhow::Result<()> {
+    let table = dir.join("results.csv");
+    let text = std::fs::read_to_string(&table).with_context(|| format!("--beside: reading {}", table.display()))?;
+    if !text
+        .lines()
+        .next()
+        .is_some_and(|h| h.split(',').any(|c| c == curves.y_column))
+    {
+        return Ok(());
+    }
+    let (faint, _) = sweep_curves_chart(dir, "", curves).with_context(|| format!("--beside {}", dir.display()))?;
+    let name = dir
+        .file_name()
+        .map_or_else(|| dir.display().to_string(), |n| n.to_string_lossy().into_owned());
+    let light = |c: u8| (c as f64 + FAINT * (255.0 - c as f64)).round() as u8;
+    for (i, mut series) in faint.series.into_iter().enumerate() {
+        series.color = (light(series.color.0), light(series.color.1), light(series.color.2));
+        series.label = if i == 0 {
+            format!("faint: {name}")
+        } else {
+            String::new()
+        };
+        series.width = 1;
+        series.z = -1;
+        chart.series.push(series);
+    }
+    Ok(())
 }
 
 /// The height of a row of crosses below the zero line, as a fraction of the chart's top (its y above zero).
@@ -475,12 +518,34 @@ mod tests {
             x_label: Some("tau / T1"),
             x_scale: 1.0,
         };
-        let files = plot_labelled(&out, &out.join("fig"), "test", &curves, &points, false).unwrap();
+        let files = plot_labelled(&out, &out.join("fig"), "test", &curves, &points, false, None).unwrap();
         let svg = std::fs::read_to_string(&files[1]).unwrap();
         for text in ["mode 1", "mode 2", "mode 3+", "hollow: not at its terminal state"] {
             assert!(svg.contains(text), "{text}");
         }
         assert!(std::fs::read(&files[0]).unwrap().starts_with(b"\x89PNG"));
+
+        // Another sweep's curves beside (here the same sweep's): under the chart's own, in their colours mixed
+        // FAINT of the way to white, with one legend entry; nothing where its table lacks the quantity.
+        let mut chart = labelled_chart(&out, "test", &curves, &points, false).unwrap();
+        let own = chart.series.clone();
+        add_beside(&mut chart, &out, &curves).unwrap();
+        assert_eq!(chart.series.len(), 2 * own.len());
+        for (faint, series) in chart.series[own.len()..].iter().zip(&own) {
+            assert_eq!(faint.points, series.points);
+            assert!(faint.z < series.z);
+            let light = |c: u8| (c as f64 + FAINT * (255.0 - c as f64)).round() as u8;
+            assert_eq!(faint.color.0, light(series.color.0));
+        }
+        let name = out.file_name().unwrap().to_string_lossy();
+        assert_eq!(chart.series[own.len()].label, format!("faint: {name}"));
+        let other = SweepCurves {
+            y_column: "strouhal",
+            ..curves
+        };
+        let mut chart = labelled_chart(&out, "test", &curves, &points, false).unwrap();
+        add_beside(&mut chart, &out, &other).unwrap();
+        assert_eq!(chart.series.len(), own.len());
 
         // No summary has a Reynolds and a swimming number: no (Sw, Re) picture. With them (the swimmers' Sw
         // from their V-bar), the points are drawn with the mode markers beside the two laws.
