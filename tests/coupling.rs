@@ -1,4 +1,4 @@
-//! The coupling's interface quasi-Newton acceleration (issue 17): from the same state of the default swimmer,
+//! The coupling's interface quasi-Newton acceleration: from the same state of the default swimmer,
 //! one coupled step solved by the accelerated iterations and by the plain fixed-point loop lands on the same
 //! solution, the fixed point computed here by the plain loop at a tolerance 10^5 times tighter, and the
 //! accelerated iterations need fewer fluid solves; and a tolerance below what the structure resolves is met at

@@ -1,4 +1,4 @@
-//! Delay-equation stability (issue 6, the paper's §3.4 and Fig. 8): the semi-discretization of
+//! Delay-equation stability (the paper's §3.4 and Fig. 8): the semi-discretization of
 //! x' = A x + B x(t - tau) against closed forms, first-order perturbation theory and the D-subdivision.
 //!
 //! `cargo test --release --test delay -- --nocapture` prints the measured figures.

@@ -872,7 +872,7 @@ fn driver_writes_timeseries_and_summary() {
             .arg(&case)
             .arg("--out")
             .arg(&out)
-            // Each case replaces the previous one's output (issue 21: only with --force).
+            // Each case replaces the previous one's output (only with --force).
             .arg("--force")
             .output()
             .unwrap()
@@ -1073,12 +1073,12 @@ fn far_wake_management_keeps_thrust_lift_and_kelvin() {
     assert!(errors[1] <= errors[0], "{errors:?}");
 }
 
-/// Issue 4's end-to-end check: a heaving plate for `SWIMFSI_STEPS` steps (default 40000) with the fast wake
+/// The fast wake's end-to-end check: a heaving plate for `SWIMFSI_STEPS` steps (default 40000) with the fast wake
 /// and the case's default far-wake settings (freezing off: see above), against the
 /// all-direct run without far-wake management: mean thrust and lift amplitude over the last 10 periods within
 /// 0.5%. The direct run costs O(N^3) over the run (hours at 40000 steps):
 /// `SWIMFSI_STEPS=20000 cargo test --release --test fluid fast_wake_matches_direct -- --ignored --nocapture`.
-/// Measured at 40000 steps (session 4, both cores): fast thrust 4.65465617e-5 N/m and lift amplitude
+/// Measured at 40000 steps (both cores): fast thrust 4.65465617e-5 N/m and lift amplitude
 /// 2.17493796e-2 N/m (1985 particles, 47.2 s), all direct 4.64840245e-5 and 2.17346627e-2 N/m (40000
 /// particles, 7671.1 s): 0.135% and 0.068% apart.
 #[test]

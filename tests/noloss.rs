@@ -1,4 +1,4 @@
-//! Nothing lost, nothing misleading (issue 21): the output-directory contract (a marker naming the command
+//! Nothing lost, nothing misleading: the output-directory contract (a marker naming the command
 //! and the case; another command's or another case's directory refused without `--force`; `--force` clearing
 //! what swimfsi wrote and only that; a user's input never overwritten), sweeps that cannot mix (duplicates
 //! after snapping run once, another sweep's points left out of `results.csv`, a failed point a non-zero
@@ -256,9 +256,9 @@ fn concurrent_atomic_writes_of_one_file_all_succeed() {
 
 /// The default case's sweep point id (a one-point sweep of `structure.damping = [0.005]`, the default value,
 /// makes `points/dacdf21d6163345c`). A sweep finds its finished points again by these ids, so a change of the
-/// effective case's TOML, such as a new key serialised at its default, fails here. Recorded with the binary
-/// of commit 0bf8d3f, re-recorded when the default `wake.coarsen_distance` became 0.01 (issue 18): a new
-/// default makes new cases, so a sweep of before it is not resumed with points of the new one.
+/// effective case's TOML, such as a new key serialised at its default, fails here. A changed default (such
+/// as `wake.coarsen_distance`, 0.01 here) makes new cases and so new ids: a sweep run under one default is
+/// not resumed with the points of another.
 #[test]
 fn the_default_cases_point_id_is_the_recorded_one() {
     assert_eq!(swimfsi::sweep::point_id(&swimfsi::Case::default()), "dacdf21d6163345c");
@@ -274,7 +274,7 @@ fn the_fig6a_presets_first_point_id_is_the_recorded_one() {
 }
 
 /// Point 2 of the full Fig. 5 preset (1.0 Hz, eta = 0.005 s, 240 s at most), as `results/fig5` names its
-/// directory: the first long run of session 15, run from the 60 s point's case with the duration changed,
+/// directory: `results/duration/f5_1.0Hz_eta005`, run from the 60 s point's case with the duration changed,
 /// is that point.
 #[test]
 fn the_fig5_presets_first_peak_point_id_is_the_recorded_one() {

@@ -1,4 +1,4 @@
-//! Generated cases and sweep files (issue 21): no input makes swimfsi panic, and every refusal names a key
+//! Generated cases and sweep files: no input makes swimfsi panic, and every refusal names a key
 //! the input has. 1,000 cases and 1,000 sweep files here; 100,000 of each with
 //! `cargo test --release --test noloss_inputs -- --ignored`.
 

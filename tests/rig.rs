@@ -141,7 +141,7 @@ fn scan_results(out: &Path) -> Vec<(f64, f64, f64)> {
     rows
 }
 
-/// Issue 5: over a frequency scan the tail-to-head amplitude ratio of the heave rig peaks at the rig's own
+/// Over a frequency scan the tail-to-head amplitude ratio of the heave rig peaks at the rig's own
 /// first fluid-loaded natural frequency F1 (clamped head, still fluid, body-alone added mass), computed
 /// here by the modal analysis: the highest point of the scan is the one nearest F1, within half the scan's
 /// step (0.05 F1), and the parabola through it and its neighbours puts the peak within one step (0.1 F1)

@@ -1,4 +1,4 @@
-//! The coupled swimmer (issue 5): fluid-loaded modes, the quasi-monolithic coupling, conservation laws, and
+//! The coupled swimmer: fluid-loaded modes, the quasi-monolithic coupling, conservation laws, and
 //! bad input refused before any step. Long paper runs are `#[ignore]` tests:
 //! `cargo test --release --test swimmer -- --ignored --nocapture`.
 

@@ -2,7 +2,7 @@
 //! faster structure solve) must meet against a reference setting, computed from the two runs' sampled time
 //! series (V_par and the tail's lateral displacement, as in `timeseries.csv`).
 //!
-//! The criteria ([`AccuracyCriteria::default`], issue 17's): over the first-mode phase (0-15 s) V_par(t)
+//! The wake-accuracy criteria ([`AccuracyCriteria::default`]): over the first-mode phase (0-15 s) V_par(t)
 //! within 0.5% of its largest magnitude, sample by sample; V-bar, the dominant frequency and the tail
 //! amplitude over 6.9-12 s within 0.5%; the time mode 2 takes over within 1.5 s; V-bar, frequency and tail
 //! amplitude over the last 20.48 s within 2%.
@@ -197,7 +197,7 @@ pub fn relative_difference(reference: f64, candidate: f64) -> f64 {
     (candidate - reference) / reference.abs()
 }
 
-/// The criteria a run must meet against a reference run. [`Default`]: issue 17's (see the module docs).
+/// The criteria a run must meet against a reference run. [`Default`]: the wake-accuracy criteria of the module docs.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct AccuracyCriteria {
     /// End of the first-mode phase (s): V_par is compared sample by sample over (start, this].

@@ -101,7 +101,7 @@ enum Command {
         quiet: bool,
     },
     /// Reproduce a table or figure of the paper from its preset (data and picture), or check the wake's
-    /// accuracy against the settings before issue 17 (wake-accuracy).
+    /// accuracy against the uncoarsened wake (wake-accuracy).
     Reproduce {
         /// Which one.
         #[arg(value_enum)]

@@ -3,7 +3,7 @@
 //! period with rigid-body motion removed, V_par and V_perp against time, and the wake's vorticity as a field.
 //!
 //! The run (`DIR/run`, 60 s, snapshots every 10 steps with the wake in every 20th) is reused when it has
-//! finished with the same case. The first-mode phase is the window of issue 17's gait criteria (6.9-12 s,
+//! finished with the same case. The first-mode phase is the window of the wake-accuracy gait criteria (6.9-12 s,
 //! [`crate::analysis::compare::AccuracyCriteria`]); its period is the tail's dominant one there.
 
 use crate::Case;

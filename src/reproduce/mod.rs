@@ -1,7 +1,7 @@
 //! `swimfsi reproduce FIGURE`: the paper's tables and figures from presets (Table 1 and the figures of the paper's §3), each writing its
 //! data and its picture. Full presets use the paper's resolution and 2^14-step windows; `--quick` variants use
 //! coarse grids and short runs. Two items are the project's own: `wake-accuracy` measures
-//! the default case against the preset of the wake settings before issue 17, and `sensitivity` the Fig. 6a
+//! the default case against the default swimmer with its wake uncoarsened, and `sensitivity` the Fig. 6a
 //! landmarks under refinement in space and time.
 //!
 //! Part of the application (feature `cli`), not of the library: every item ends in a picture, and its data
@@ -67,7 +67,7 @@ pub enum Figure {
     Onset,
     /// The Fig. 6a landmarks at the paper's resolution, with 40 elements and with dt halved: sensitivity.csv, .md.
     Sensitivity,
-    /// The default case against the preset reference_wake (the wake before issue 17): accuracy.json, .md.
+    /// The default case against the preset reference_wake (its wake uncoarsened): accuracy.json, .md.
     WakeAccuracy,
 }
 
@@ -179,9 +179,9 @@ fn run_or_draw(
 }
 
 /// CPU seconds per simulated second of a swimmer point on one core: the 130 swimming points (V-bar above
-/// 0.01 m/s) of the full Fig. 6a sweep at the paper's resolution with the coarsening of issue 18 (9,116 s of
-/// CPU for 7,800 s, 41-198 s a point of 60 s; measured in session 12). The default case alone takes 43 s for
-/// its 60 s.
+/// 0.01 m/s) of the full Fig. 6a sweep (`results/fig6a`) at the paper's resolution with the coarsening 0.01
+/// body lengths from the nodes (9,116 s of CPU for 7,800 s, 41-198 s a point of 60 s). The default case alone
+/// takes 43 s for its 60 s.
 const CPU_PER_SIMULATED_SECOND: f64 = 1.2;
 
 /// The time step (s) at which [`CPU_PER_SIMULATED_SECOND`] and [`CPU_PER_SIMULATED_SECOND_AT_REST`] were
@@ -191,8 +191,7 @@ const PAPER_DT: f64 = 0.00125;
 /// CPU seconds per simulated second, over its whole run, of a point whose body does not swim (stays nearly
 /// at rest or beats in place): its wake stays by the body and the near-field sums over it cost more than a
 /// swimmer's, which leaves its wake behind. The 50 such points of the same sweep: 4,787 s for 2,196 s (25-190 s
-/// a point; before issue 18's coarsening, which now reaches 0.01 body lengths of the nodes instead of 0.05,
-/// the first of them cost 651-3,248 s).
+/// a point; with the coarsening kept 0.05 body lengths from the nodes, the first of them cost 651-3,248 s).
 const CPU_PER_SIMULATED_SECOND_AT_REST: f64 = 2.2;
 
 /// Says, before a swept figure's first point runs, how many points it will run and their expected CPU time
@@ -287,7 +286,7 @@ impl ExpectedCost {
         format!(
             "{span}, at most about {} of wall time {} at a time, from {CPU_PER_SIMULATED_SECOND} CPU s per \
              simulated second at dt = {PAPER_DT} s (in proportion to the steps at another), the mean of \
-             swimming Fig. 6a points on one core of session 12's machine (a slower machine takes longer); a \
+             swimming Fig. 6a points on one core of the machine that ran them (a slower machine takes longer); a \
              point whose body does not swim costs about {CPU_PER_SIMULATED_SECOND_AT_REST} CPU s per simulated \
              second, up to {} more each",
             hours_or_minutes(cpu_s(longest) / jobs as f64),

@@ -1,6 +1,5 @@
 //! `swimfsi reproduce wake-accuracy`: the default case against the preset `reference_wake` (the default
-//! swimmer with the wake settings of before issue 17), on the issue's accuracy criteria
-//! ([`crate::analysis::compare`]).
+//! swimmer with its wake uncoarsened), on the wake-accuracy criteria ([`crate::analysis::compare`]).
 //!
 //! Runs both into DIR/reference and DIR/default (side by side with two jobs; a finished run of the same case,
 //! or of a longer one, is reused, an interrupted one continued), then writes DIR/accuracy.json and
@@ -18,11 +17,11 @@ use std::fmt::Write as _;
 use std::path::Path;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-/// The preset: the default case with the wake settings of main df711b7 written out.
+/// The preset: the default case with its wake settings written out, uncoarsened.
 const REFERENCE_PRESET: &str = include_str!("presets/reference_wake.toml");
 
 /// CPU time (s) of the reference case on one thread after this much simulated time (s), measured at commit
-/// 95e20c6 (issue 17): the basis of the estimate printed before the runs.
+/// 95e20c6: the basis of the estimate printed before the runs.
 const REFERENCE_CPU_S: [(f64, f64); 5] = [(0.0, 0.0), (5.0, 45.0), (10.0, 91.0), (20.0, 244.0), (60.0, 1431.0)];
 
 /// What the item runs and checks.
@@ -209,7 +208,7 @@ fn wake_accuracy_with(
     };
     let json = serde_json::json!({
         "item": "wake-accuracy",
-        "what": "the default case (the candidate) against the preset reference_wake (the default case with the wake settings of main df711b7), on issue 17's accuracy criteria",
+        "what": "the default case (the candidate) against the preset reference_wake (the default case with its wake uncoarsened), on the wake-accuracy criteria",
         "duration_s": plan.duration_s,
         "passed": passed,
         "criteria": criteria,
@@ -233,8 +232,8 @@ fn wake_accuracy_with(
     );
     let mut md = String::from(
         "# wake-accuracy: the default case against the preset reference_wake\n\n\
-         `swimfsi reproduce wake-accuracy`: the default case against the default swimmer with the wake \
-         settings of main df711b7 (src/reproduce/presets/reference_wake.toml), on issue 17's accuracy criteria.\n\n",
+         `swimfsi reproduce wake-accuracy`: the default case against the default swimmer with its wake \
+         uncoarsened (src/reproduce/presets/reference_wake.toml), on the wake-accuracy criteria.\n\n",
     );
     let _ = writeln!(
         md,
@@ -312,7 +311,7 @@ mod tests {
             missing.is_empty(),
             "reference_wake.toml does not set wake keys {missing:?}"
         );
-        // The values are those of df711b7, where the default case had them.
+        // The reference's own values, whatever the default case's are.
         let reference = reference_case().unwrap();
         assert_eq!(reference.wake.merge_after, 400);
         assert!(!reference.wake.coarsen);

@@ -87,7 +87,7 @@ mod tests {
     use std::time::Duration;
 
     /// The default case's clock of 600 s writes its first checkpoint after a minute, the next ones after
-    /// 600 s again (the issue-21 run killed after 9 minutes lost everything).
+    /// 600 s again (so that a run killed after 9 minutes does not lose everything).
     #[test]
     fn the_first_checkpoint_comes_after_a_minute() {
         let case = Case::default();
