@@ -60,7 +60,8 @@ pub const MAGIC: [u8; 8] = *b"SWFSICKP";
 /// final state.
 /// 8: the run recorder's section also holds the window's energetics, the body-shape samples of the body
 /// wave and the energy budget.
-pub const FORMAT_VERSION: u32 = 8;
+/// 9: the coupler carries its first guess and quasi-Newton differences (`history`, `secants`).
+pub const FORMAT_VERSION: u32 = 9;
 
 /// Header length (bytes).
 const HEADER: usize = 40;

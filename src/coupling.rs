@@ -21,9 +21,15 @@
 //! The next a_k is therefore not the structure's last answer but that answer corrected by interface
 //! quasi-Newton ([`InterfaceAcceleration::QuasiNewton`], IQN-ILS): the differences of the step's residuals
 //! and answers give the residual's inverse Jacobian on their span. The fixed point and the stopping test
-//! are the plain loop's; the default swimmer needs 5 iterations a step instead of 10-12. The differences are
-//! kept within a step only (the state carried between steps stays the fluid loads), and start afresh when
-//! the residual grows, which near the noise floor of the structural Newton tolerance it does.
+//! are the plain loop's. Two things carry over from the steps before: the first guess is the linear
+//! extrapolation of the last two committed accelerations and fluid loads ([`PredictorHistory`]), and the
+//! differences of the last [`REUSE_STEPS`] steps stay in the quasi-Newton's span ([`SecantHistory`]), the
+//! residual's Jacobian changing little from one step to the next. The first solve of a step, which takes
+//! the extrapolated loads rather than the fluid's answer to its guess, is a plain step outside the
+//! differences. All of it is in [`CouplerState`], so a resumed run continues bit for bit. The differences
+//! start afresh when the residual grows, which near the noise floor of the structural Newton tolerance it
+//! does. The default swimmer needs 3.5 iterations a step (the first 4 s; 5.2 without the carried
+//! information, 10-12 without quasi-Newton).
 
 use crate::analysis::BodyFrame;
 use crate::beam::{AddedMass, Beam, BeamError, BeamState, StepLoads, Support};
@@ -192,9 +198,11 @@ pub struct Coupler {
     /// The structure's answer to them (m/s^2, same layout).
     answer: Vec<f64>,
     quasi_newton: QuasiNewton,
-    /// Fluid loads of the last fluid solve (N): the first guess of the next step.
+    /// Fluid loads of the last fluid solve (N): with `history`, the first guess of the next step.
     fluid_fx: Vec<f64>,
     fluid_fy: Vec<f64>,
+    /// The committed state one step back, for the first guess ([`CouplerState`]).
+    history: PredictorHistory,
     fx: Vec<f64>,
     fy: Vec<f64>,
     /// Wall time of the beam solves and of the fluid solves, when measured ([`crate::cost`]).
@@ -209,6 +217,48 @@ pub struct CouplerState {
     pub fluid_fx: Vec<f64>,
     /// See `fluid_fx`.
     pub fluid_fy: Vec<f64>,
+    /// The committed state one step back, from which the first guess extrapolates.
+    pub history: PredictorHistory,
+    /// The quasi-Newton differences of the last steps ([`REUSE_STEPS`]).
+    pub secants: SecantHistory,
+}
+
+/// The committed interface accelerations and fluid loads of the step before the last, so that a step's first
+/// guess is the linear extrapolation a_{n+1} = 2 a_n - a_{n-1}, F = 2 F_n - F_{n-1} of the last two
+/// committed steps instead of a_n and F_n themselves. The converged accelerations change by about omega dt
+/// (relative) from one step to the next, the extrapolation's error is (omega dt)^2: on the default swimmer
+/// (3 Hz, dt = 1.25 ms, omega dt = 0.024) this saves about two coupling iterations a step. The fixed point
+/// and the stopping test are unchanged, so the answer moves within the coupling tolerance only.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct PredictorHistory {
+    /// Whether the values below hold a committed step (false at the start: the first step guesses a_n, F_n).
+    pub known: bool,
+    /// Interface accelerations a_{n-1} (m/s^2; x, y of nodes 0..=N interleaved).
+    pub acceleration: Vec<f64>,
+    /// Fluid loads F_{n-1} (N per unit span, nodes 0..=N).
+    pub fx: Vec<f64>,
+    /// See `fx`.
+    pub fy: Vec<f64>,
+}
+
+impl PredictorHistory {
+    fn with_nodes(nodes: usize) -> Self {
+        PredictorHistory {
+            known: false,
+            acceleration: vec![0.0; 2 * nodes],
+            fx: vec![0.0; nodes],
+            fy: vec![0.0; nodes],
+        }
+    }
+}
+
+/// `current` becomes 2 current - previous and `previous` the old current, element by element.
+fn extrapolate_and_shift(current: &mut [f64], previous: &mut [f64]) {
+    for (c, p) in current.iter_mut().zip(previous.iter_mut()) {
+        let now = *c;
+        *c = 2.0 * now - *p;
+        *p = now;
+    }
 }
 
 /// What one coupled step did.
@@ -257,6 +307,7 @@ impl Coupler {
             quasi_newton: QuasiNewton::new(2 * nodes, params.max_iterations),
             fluid_fx: z(),
             fluid_fy: z(),
+            history: PredictorHistory::with_nodes(nodes),
             fx: z(),
             fy: z(),
             structure_time: PhaseTimer::default(),
@@ -303,7 +354,8 @@ impl Coupler {
         interface_of(&beam.state().a, &mut self.reference);
         self.fx.copy_from_slice(&self.fluid_fx);
         self.fy.copy_from_slice(&self.fluid_fy);
-        self.quasi_newton.clear();
+        self.predict();
+        self.quasi_newton.start_step();
         let mut report = CoupledStep::default();
         let mut previous_residual = f64::INFINITY;
         // The largest acceleration (m/s^2) the structural solves of this step left unresolved.
@@ -336,6 +388,11 @@ impl Coupler {
             if last || self.acceleration == InterfaceAcceleration::None {
                 self.reference.copy_from_slice(&self.answer);
                 body.fill_from(trial);
+            } else if report.iterations == 1 {
+                // The first solve took the extrapolated loads, not the fluid's answer to the first guess: its
+                // residual is not the map's, so it neither forms a difference nor takes the correction.
+                self.reference.copy_from_slice(&self.answer);
+                body.fill_from_interface(beam, dt, &self.reference, head);
             } else {
                 // A residual that grew says the differences no longer describe the map (near the noise floor
                 // the structural Newton tolerance sets, they describe the noise): start them afresh, from a
@@ -372,6 +429,22 @@ impl Coupler {
                     residual: report.residual,
                 });
             }
+        }
+    }
+
+    /// The first guess of a step: `reference`, `fx`, `fy` hold the committed a_n, F_n on entry and their
+    /// extrapolation from the step before on return ([`PredictorHistory`]), which then holds a_n, F_n.
+    fn predict(&mut self) {
+        let h = &mut self.history;
+        if h.known {
+            extrapolate_and_shift(&mut self.reference, &mut h.acceleration);
+            extrapolate_and_shift(&mut self.fx, &mut h.fx);
+            extrapolate_and_shift(&mut self.fy, &mut h.fy);
+        } else {
+            h.acceleration.copy_from_slice(&self.reference);
+            h.fx.copy_from_slice(&self.fx);
+            h.fy.copy_from_slice(&self.fy);
+            h.known = true;
         }
     }
 
@@ -415,6 +488,8 @@ impl Coupler {
         self.reference.fill(0.0);
         self.fx.fill(0.0);
         self.fy.fill(0.0);
+        self.history.known = false;
+        self.quasi_newton.clear();
         let loads = self.loads(moment, head);
         beam.make_consistent(&loads)?;
         Ok(())
@@ -425,6 +500,8 @@ impl Coupler {
         CouplerState {
             fluid_fx: self.fluid_fx.clone(),
             fluid_fy: self.fluid_fy.clone(),
+            history: self.history.clone(),
+            secants: self.quasi_newton.history(),
         }
     }
 
@@ -432,7 +509,12 @@ impl Coupler {
     pub fn set_state(&mut self, state: CouplerState) -> Result<(), StateMismatch> {
         copy_exact("coupler.fluid_fx", &mut self.fluid_fx, &state.fluid_fx)?;
         copy_exact("coupler.fluid_fy", &mut self.fluid_fy, &state.fluid_fy)?;
-        Ok(())
+        let (h, saved) = (&mut self.history, &state.history);
+        copy_exact("coupler.history.acceleration", &mut h.acceleration, &saved.acceleration)?;
+        copy_exact("coupler.history.fx", &mut h.fx, &saved.fx)?;
+        copy_exact("coupler.history.fy", &mut h.fy, &saved.fy)?;
+        h.known = saved.known;
+        self.quasi_newton.set_history(&state.secants)
     }
 
     /// Adds the friction drag for the current trial velocities (`body`: the beam's trial, the committed state
@@ -478,6 +560,8 @@ struct QuasiNewton {
     v: DMatrix<f64>,
     w: DMatrix<f64>,
     columns: usize,
+    /// How many steps before the current one each column was measured (0: in this step).
+    age: Vec<usize>,
     /// The last iteration's residual and answer, if any.
     last_residual: Vec<f64>,
     last_answer: Vec<f64>,
@@ -492,6 +576,24 @@ struct QuasiNewton {
     c: Vec<f64>,
 }
 
+/// The differences IQN-ILS keeps from earlier steps (IQN-ILS(q), Degroote et al. 2010): those measured in
+/// the last [`REUSE_STEPS`] steps before the current one. The residual's Jacobian changes little from one
+/// step to the next, so the first iterate of a step is already corrected on the directions the earlier steps
+/// measured. On the first 4 s of the default swimmer (`examples/run_cost.rs`) the mean iterations a step
+/// were 4.99 with none kept, 3.98 with 2 steps, 3.73 with 4, 3.49 with 8, 3.35 with 16.
+pub const REUSE_STEPS: usize = 8;
+
+/// The differences [`QuasiNewton`] carries into the next step, as plain data ([`CouplerState`]).
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SecantHistory {
+    /// The columns of V (residual differences, m/s^2), column after column, oldest first.
+    pub residual_differences: Vec<f64>,
+    /// The matching columns of W (answer differences, m/s^2).
+    pub answer_differences: Vec<f64>,
+    /// How many steps before the next one each column was measured.
+    pub age: Vec<usize>,
+}
+
 /// A difference whose part orthogonal to the newer ones is below this fraction of its norm carries no new
 /// direction (it would only amplify round-off) and is dropped.
 const QR_FILTER: f64 = 1e-8;
@@ -504,6 +606,7 @@ impl QuasiNewton {
             v: DMatrix::zeros(size, capacity),
             w: DMatrix::zeros(size, capacity),
             columns: 0,
+            age: vec![0; capacity],
             last_residual: vec![0.0; size],
             last_answer: vec![0.0; size],
             has_last: false,
@@ -515,10 +618,73 @@ impl QuasiNewton {
         }
     }
 
-    /// Forgets the differences: those of the last step, or this step's when they stopped helping.
+    /// Forgets the differences: all of them, when they stopped helping.
     fn clear(&mut self) {
         self.columns = 0;
         self.has_last = false;
+    }
+
+    /// Starts a new step: the differences age by one step and those older than [`REUSE_STEPS`] go; the
+    /// next iterate forms no difference with the last step's.
+    fn start_step(&mut self) {
+        self.has_last = false;
+        for a in &mut self.age[..self.columns] {
+            *a += 1;
+        }
+        let keep_from = self.age[..self.columns].iter().position(|&a| a <= REUSE_STEPS);
+        let dropped = keep_from.unwrap_or(self.columns);
+        for _ in 0..dropped {
+            self.drop_column(0);
+        }
+    }
+
+    /// The differences to carry to the next step.
+    fn history(&self) -> SecantHistory {
+        let k = self.columns;
+        SecantHistory {
+            residual_differences: self.v.columns(0, k).iter().copied().collect(),
+            answer_differences: self.w.columns(0, k).iter().copied().collect(),
+            age: self.age[..k].to_vec(),
+        }
+    }
+
+    /// Takes back what [`QuasiNewton::history`] gave; refuses columns of another length or more than fit.
+    fn set_history(&mut self, h: &SecantHistory) -> Result<(), StateMismatch> {
+        let (size, k) = (self.v.nrows(), h.age.len());
+        let max = self.v.ncols();
+        if k > max {
+            return Err(StateMismatch::TooLong {
+                field: "coupler.secants.age",
+                found: k,
+                max,
+            });
+        }
+        for (field, data) in [
+            ("coupler.secants.residual_differences", &h.residual_differences),
+            ("coupler.secants.answer_differences", &h.answer_differences),
+        ] {
+            if data.len() != k * size {
+                return Err(StateMismatch::Length {
+                    field,
+                    found: data.len(),
+                    expected: k * size,
+                });
+            }
+        }
+        self.v
+            .columns_mut(0, k)
+            .iter_mut()
+            .zip(&h.residual_differences)
+            .for_each(|(a, b)| *a = *b);
+        self.w
+            .columns_mut(0, k)
+            .iter_mut()
+            .zip(&h.answer_differences)
+            .for_each(|(a, b)| *a = *b);
+        self.age[..k].copy_from_slice(&h.age);
+        self.columns = k;
+        self.has_last = false;
+        Ok(())
     }
 
     /// From the iterate `x` and the structure's answer `answer` = H(x), the next iterate into `x`.
@@ -531,6 +697,7 @@ impl QuasiNewton {
                 self.drop_column(0);
             }
             let k = self.columns;
+            self.age[k] = 0;
             let differences = self.residual.iter().zip(&self.last_residual).map(|(r, last)| r - last);
             for (v, d) in self.v.column_mut(k).iter_mut().zip(differences) {
                 *v = d;
@@ -614,6 +781,7 @@ impl QuasiNewton {
         for k in col + 1..self.columns {
             self.v.swap_columns(k - 1, k);
             self.w.swap_columns(k - 1, k);
+            self.age.swap(k - 1, k);
         }
         self.columns -= 1;
     }

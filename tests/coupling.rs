@@ -1,7 +1,8 @@
 //! The coupling's interface quasi-Newton acceleration (issue 17): from the same state of the default swimmer,
 //! one coupled step solved by the accelerated iterations and by the plain fixed-point loop lands on the same
 //! solution, the fixed point computed here by the plain loop at a tolerance 10^5 times tighter, and the
-//! accelerated iterations need fewer fluid solves; and a tolerance below what the structure resolves is met at
+//! accelerated iterations need fewer fluid solves, the fewer with the first guess and differences carried
+//! from the steps before; and a tolerance below what the structure resolves is met at
 //! its noise floor, while iterations cut short still fail.
 
 mod common;
@@ -9,7 +10,7 @@ mod common;
 use common::hand_driven::HandDriven;
 use swimfsi::Case;
 use swimfsi::beam::Beam;
-use swimfsi::coupling::{CoupledStep, Coupler, CouplerState, InterfaceAcceleration};
+use swimfsi::coupling::{CoupledStep, Coupler, CouplerState, InterfaceAcceleration, SecantHistory};
 use swimfsi::sim::coupling_params;
 
 impl HandDriven {
@@ -37,9 +38,25 @@ fn relative_difference(a: &[f64], b: &[f64]) -> f64 {
     change / (size + 1e-6)
 }
 
+/// The plain loop at a tolerance 10^5 times tighter than the case's, with iterations to spare: the fixed point
+/// the coupled steps are measured against.
+fn fixed_point_coupler(case: &Case) -> Coupler {
+    let params = coupling_params(case, true);
+    let nodes = Beam::from_case(case).unwrap().nodes();
+    let tight = swimfsi::coupling::CouplingParams {
+        tolerance: 1e-5 * params.tolerance,
+        max_iterations: 200,
+        ..params
+    };
+    Coupler::with_acceleration(tight, nodes, InterfaceAcceleration::None)
+}
+
 /// From three states of the default swimmer (0.25, 0.5 and 0.75 s: before and after the feedback delay of
 /// 0.59 s), the accelerated step agrees with the fixed point within the coupling tolerance, as the plain one
-/// does, in fewer iterations (at most two thirds of them over the three). Why within the tolerance: the stopping test bounds the last
+/// does, in fewer iterations (at most two thirds of them over the three). What the coupler carries from step
+/// to step besides the fluid loads (the first guess extrapolated from the last two committed steps, the
+/// quasi-Newton differences of the last steps) changes the path only: the accelerated step solved from the
+/// fluid loads alone lands on the fixed point as well, in more iterations over the three. Why within the tolerance: the stopping test bounds the last
 /// change of the iterates; the plain loop contracts at about 0.34 per iteration here, so its distance to the
 /// fixed point is about half that change, and the quasi-Newton iterates converge faster than linearly.
 #[test]
@@ -48,56 +65,70 @@ fn accelerated_coupling_converges_to_the_plain_loops_solution_in_fewer_iteration
     let tolerance = case.numerics.coupling_tolerance;
     let nodes = Beam::from_case(&case).unwrap().nodes();
     let params = coupling_params(&case, true);
-    let mut fixed_point = Coupler::with_acceleration(
-        swimfsi::coupling::CouplingParams {
-            tolerance: 1e-5 * tolerance,
-            max_iterations: 200,
-            ..params
-        },
-        nodes,
-        InterfaceAcceleration::None,
-    );
+    let mut fixed_point = fixed_point_coupler(&case);
     let mut plain = Coupler::with_acceleration(params, nodes, InterfaceAcceleration::None);
     let mut accelerated = Coupler::with_acceleration(params, nodes, InterfaceAcceleration::QuasiNewton);
 
     let mut swimmer = HandDriven::new(&case);
-    // Coupling iterations over the three steps: (plain, quasi-Newton).
-    let mut totals = (0, 0);
+    // Coupling iterations over the three steps: (plain, quasi-Newton, quasi-Newton from the loads alone).
+    let mut totals = (0, 0, 0);
     for stop in [200, 400, 600] {
         while swimmer.step < stop {
             swimmer.advance();
         }
         let carried = swimmer.coupler.state();
-        let (exact, exact_report) = swimmer.solve_next_with(&mut fixed_point, &carried);
+        assert!(
+            carried.history.known && !carried.secants.age.is_empty(),
+            "after {stop} steps the coupler carries a first guess and differences"
+        );
+        let mut loads_only = carried.clone();
+        loads_only.history.known = false;
+        loads_only.secants = SecantHistory::default();
+        let (exact, exact_report) = swimmer.solve_next_with(&mut fixed_point, &loads_only);
         let (a_plain, plain_report) = swimmer.solve_next_with(&mut plain, &carried);
         let (a_fast, fast_report) = swimmer.solve_next_with(&mut accelerated, &carried);
-        let (e_plain, e_fast) = (
+        let (a_fresh, fresh_report) = swimmer.solve_next_with(&mut accelerated, &loads_only);
+        let (e_plain, e_fast, e_fresh) = (
             relative_difference(&a_plain, &exact),
             relative_difference(&a_fast, &exact),
+            relative_difference(&a_fresh, &exact),
         );
         eprintln!(
             "step {}: fixed point in {} iterations; plain {} iterations, error {e_plain:.2e}; quasi-Newton {} \
-             iterations, error {e_fast:.2e}",
+             iterations, error {e_fast:.2e}; from the loads alone {} iterations, error {e_fresh:.2e}",
             stop + 1,
             exact_report.iterations,
             plain_report.iterations,
-            fast_report.iterations
+            fast_report.iterations,
+            fresh_report.iterations
         );
         assert!(e_plain <= tolerance, "plain loop {e_plain:e} off the fixed point");
         assert!(e_fast <= tolerance, "accelerated loop {e_fast:e} off the fixed point");
+        assert!(
+            e_fresh <= tolerance,
+            "from the loads alone {e_fresh:e} off the fixed point"
+        );
         assert!(
             fast_report.iterations < plain_report.iterations,
             "quasi-Newton {} iterations against the plain loop's {}",
             fast_report.iterations,
             plain_report.iterations
         );
-        totals = (totals.0 + plain_report.iterations, totals.1 + fast_report.iterations);
+        totals.0 += plain_report.iterations;
+        totals.1 += fast_report.iterations;
+        totals.2 += fresh_report.iterations;
     }
     assert!(
         3 * totals.1 <= 2 * totals.0,
         "quasi-Newton {} iterations against {}",
         totals.1,
         totals.0
+    );
+    assert!(
+        totals.1 < totals.2,
+        "with the carried state {} iterations, from the loads alone {}",
+        totals.1,
+        totals.2
     );
 }
 
@@ -112,15 +143,7 @@ fn spent_iterations_within_the_structures_resolution_are_accepted_at_its_noise_f
     let case = Case::default();
     let nodes = Beam::from_case(&case).unwrap().nodes();
     let params = coupling_params(&case, true);
-    let mut fixed_point = Coupler::with_acceleration(
-        swimfsi::coupling::CouplingParams {
-            tolerance: 1e-5 * params.tolerance,
-            max_iterations: 200,
-            ..params
-        },
-        nodes,
-        InterfaceAcceleration::None,
-    );
+    let mut fixed_point = fixed_point_coupler(&case);
     let too_tight = swimfsi::coupling::CouplingParams {
         tolerance: -1.0,
         max_iterations: 20,

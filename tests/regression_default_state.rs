@@ -21,13 +21,14 @@ const STEPS: usize = 600;
 /// This is a recorded value, not a derived one: it was the answer of the base commit 95e20c6 (issue 22's
 /// reference) until the near-field lanes changed it at round-off and the coupling's quasi-Newton restart
 /// at the coupling tolerance (issue 17), then the coarsening's reach from 0.05 to 0.01 body lengths of the
-/// nodes (issue 18: within 600 steps particles older than `wake.coarsen_after` already lie there). Every
-/// refactor that claims to keep results bit for bit must reproduce it. A change that is meant to change the answer (a new default,
+/// nodes (issue 18: within 600 steps particles older than `wake.coarsen_after` already lie there), then the
+/// coupling's first guess and quasi-Newton differences carried from step to step. Every refactor that claims
+/// to keep results bit for bit must reproduce it. A change that is meant to change the answer (a new default,
 /// a corrected formula, another order of floating-point evaluation) re-records it: check the new answer by
 /// other means (the physics tests, the refcheck against the base outputs where the change is not meant to
 /// show there), then print the new hash with `cargo test --release --test regression_default_state --
 /// --nocapture`, paste it here, and say in the commit message why the answer changed.
-const RECORDED_HASH: u64 = 0x4bba_a914_a32e_e400;
+const RECORDED_HASH: u64 = 0x3b38_a3a8_7a77_a692;
 
 /// FNV-1a, 64 bits, over little-endian 8-byte words: simple, dependency-free and stable across platforms
 /// and Rust versions (unlike `std::hash`'s `DefaultHasher`, whose algorithm is unspecified).

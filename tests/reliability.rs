@@ -337,7 +337,7 @@ fn damaged_foreign_and_other_version_checkpoints_are_refused() {
     std::fs::write(&c[1].1, &b[..b.len() - 3]).unwrap();
     refused(&all, &["no usable checkpoint", "checksum", "damaged"]);
 
-    // Another format version: the one before this build's.
+    // Another format version: the one after this build's.
     let ver = d.join("version");
     copy_dir(&base, &ver);
     let newer = swimfsi::checkpoint::FORMAT_VERSION + 1;

@@ -54,6 +54,12 @@ fn a_state_that_does_not_fit_is_refused_naming_the_field() {
     assert!(e.contains("state.q") && e.contains("beam"), "{e}");
     let e = refused(&|s| s.coupler.fluid_fx.push(0.0));
     assert!(e.contains("coupler.fluid_fx"), "{e}");
+    let e = refused(&|s| s.coupler.history.acceleration.push(0.0));
+    assert!(e.contains("coupler.history.acceleration"), "{e}");
+    let e = refused(&|s| s.coupler.secants.residual_differences.push(0.0));
+    assert!(e.contains("coupler.secants.residual_differences"), "{e}");
+    let e = refused(&|s| s.coupler.secants.age = vec![0; 1000]);
+    assert!(e.contains("coupler.secants.age"), "{e}");
     let e = refused(&|s| s.fluid.body.mu1.pop().map(drop).unwrap());
     assert!(e.contains("fluid.body.mu1"), "{e}");
     let e = refused(&|s| s.fluid.wake.particles.y.push(1.0));
