@@ -19,7 +19,7 @@
 //! - **Small sets**: below [`FastSumParams::direct_below`] sources every pair is summed directly with the same
 //!   exact kernel code as the near field (vectorised; equal to [`DirectSum`] to round-off), since the tree does
 //!   not pay off there (crossover measured on the development machine: `examples/wake_scaling.rs --crossover`;
-//!   on the swimmers' own wakes, the newest N particles of run snapshots: `examples/wake_crossover.rs`).
+//!   on the swimmers' own wakes, the newest N particles of run snapshots: `examples/wake_cost.rs crossover`).
 //! - **Algebraic core**: the Krasny kernel differs from a point vortex by O(delta^2 / r^2) at every distance, so
 //!   a point-vortex far field would not be exact; with [`KernelKind::Algebraic`] this evaluator always uses the
 //!   direct sum (exact, O(N M)).
