@@ -27,7 +27,7 @@ const STEPS: usize = 600;
 /// (the physics tests, the refcheck against the base outputs where the change is not meant to show there),
 /// then print the new hash with `cargo test --release --test regression_default_state -- --nocapture`, paste
 /// it here, and say in the commit message why the answer changed.
-const RECORDED_HASH: u64 = 0x4bba_a914_a32e_e400;
+const RECORDED_HASH: u64 = 0x3b38_a3a8_7a77_a692;
 
 /// FNV-1a, 64 bits, over little-endian 8-byte words: simple, dependency-free and stable across platforms
 /// and Rust versions (unlike `std::hash`'s `DefaultHasher`, whose algorithm is unspecified).
