@@ -15,7 +15,7 @@ pub mod terminal;
 
 pub use energy::{BudgetReport, EnergyBudget, PowerForces, StepEnergetics};
 pub use spectrum::{Spectrum, dominant_frequency};
-pub use stopping::{MIN_PERIODS, at_rest, projected_drift, trend, windows_agree};
+pub use stopping::{MIN_PERIODS, at_rest, projected_drift, rms, trend, windows_agree};
 pub use swimming::{BodyWave, METRIC_NAMES, MetricInputs, SwimmingMetrics, WindowMeans};
 
 /// The body's mean frame: centroid of the nodes and the mean orientation.

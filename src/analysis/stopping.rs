@@ -46,6 +46,11 @@ pub fn windows_agree(
     velocity && frequency && amplitude
 }
 
+/// The root mean square of `samples` (their units); 0 for none.
+pub fn rms(samples: &[f64]) -> f64 {
+    (samples.iter().map(|v| v * v).sum::<f64>() / samples.len().max(1) as f64).sqrt()
+}
+
 /// Harmonics of the beat fitted beside the line in [`trend`]: V_par oscillates at twice the tail's
 /// frequency, and an asymmetric gait adds the frequency itself and its third multiple.
 pub const TREND_HARMONICS: usize = 3;
@@ -99,7 +104,7 @@ pub fn trend(samples: &[f64], dt: f64, frequency_hz: f64) -> f64 {
 /// twice its stopping time; a body still accelerating faster than linearly (a mode taking over) is the case
 /// it cannot foresee.
 pub fn projected_drift(v_par: &[f64], dt: f64, frequency_hz: f64, elapsed: f64) -> f64 {
-    let rms = (v_par.iter().map(|v| v * v).sum::<f64>() / v_par.len().max(1) as f64).sqrt();
+    let rms = rms(v_par);
     if rms > 0.0 {
         trend(v_par, dt, frequency_hz).abs() * elapsed / rms
     } else {

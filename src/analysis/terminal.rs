@@ -21,7 +21,7 @@
 
 use super::labels::mode_of;
 use super::spectrum::Spectrum;
-use super::stopping::{MIN_PERIODS, projected_drift, trend, windows_agree};
+use super::stopping::{MIN_PERIODS, projected_drift, rms, trend, windows_agree};
 use super::summarise_window;
 use serde::{Deserialize, Serialize};
 
@@ -233,7 +233,7 @@ fn settles_at(v: &[f64], dt: f64, frequency_hz: f64, elapsed: f64, tolerance: f6
     }
     let window_s = w as f64 * dt;
     let time_constant = window_s / (s_previous / s_last).ln();
-    let rms = (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt();
+    let rms = rms(v);
     // The rule at time t fits its line over [t - 2 W, t], which measures the slope at about t - W; the last
     // window's trend is the slope at elapsed - W / 2. So the rule's projection at t is
     // |s_last| exp(-(t - W - elapsed + W / 2) / T) t / RMS, stepped in hundredths of the time constant.

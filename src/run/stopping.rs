@@ -14,7 +14,7 @@ pub const HALVES_TOLERANCE: f64 = 0.05;
 /// own scale, its RMS over the window: V-bar itself for a swimmer, the oscillation for a body that beats in
 /// place. A window without motion (RMS 0) is not judged steady.
 pub(super) fn halves_agree(v_par: &[f64], halves: [f64; 2]) -> bool {
-    let rms = (v_par.iter().map(|v| v * v).sum::<f64>() / v_par.len().max(1) as f64).sqrt();
+    let rms = crate::analysis::rms(v_par);
     rms > 0.0 && (halves[0] - halves[1]).abs() <= HALVES_TOLERANCE * rms
 }
 
