@@ -165,6 +165,25 @@ fn a_reused_sweep_directory_lists_only_the_current_sweeps_points() {
     assert!(stdout(&o).contains("2 run now"), "{}", stdout(&o));
 }
 
+/// A directory without the marker that holds the user's own `results.csv` and `sweep.json` (and no sweep's
+/// `points/`) is refused, and both files are left byte for byte.
+#[test]
+fn a_sweep_refuses_a_markerless_directory_of_the_users_files() {
+    let d = scratch("markerless-sweep");
+    write(&d, "s.toml", &sweep_text("structure.damping", "[0.01]", ""));
+    let out = d.join("mine");
+    std::fs::create_dir_all(&out).unwrap();
+    let (results, sweep) = ("my,own\n1,2\n", "{\"mine\": true}");
+    write(&out, "results.csv", results);
+    write(&out, "sweep.json", sweep);
+    let o = swimfsi(&d, &["sweep", "s.toml", "--out", "mine", "--quiet"]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("did not write"), "{}", stderr(&o));
+    assert_eq!(std::fs::read_to_string(out.join("results.csv")).unwrap(), results);
+    assert_eq!(std::fs::read_to_string(out.join("sweep.json")).unwrap(), sweep);
+    assert!(!out.join("points").exists() && !out.join("swimfsi.json").exists());
+}
+
 #[test]
 fn duplicate_and_snapped_sweep_values_run_once_with_one_row() {
     let d = scratch("duplicates");

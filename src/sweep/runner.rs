@@ -269,8 +269,9 @@ const RUN_RESULT_FILES: [&str; 4] = [
 ];
 
 /// The sweep directory contract: `dir` must be a directory (created if missing) that holds a sweep or
-/// nothing of swimfsi's; one marked by another command, or holding a run's results, is refused (a sweep
-/// never clears anything). A directory of an earlier sweep is taken over: its finished points are reused
+/// nothing; one marked by another command, holding a run's results, or holding files without the marker
+/// and without a sweep's `points/` folder, is refused (a sweep never clears anything, nor writes among
+/// files it did not write). A directory of an earlier sweep is taken over: its finished points are reused
 /// where this sweep has them, and its other points are left out of `results.csv`. Writes the marker and
 /// `DIR/sweep.json` (the keys and the resolved points: index, id, values).
 fn claim_sweep_dir(dir: &Path, sweep: &Sweep) -> Result<(), OutputError> {
@@ -293,6 +294,22 @@ fn claim_sweep_dir(dir: &Path, sweep: &Sweep) -> Result<(), OutputError> {
             wanted: "sweep",
             forceable: false,
         });
+    }
+    // Without the marker only a sweep kept before there was one is taken over, and it has its points; any
+    // other file there is the user's (a results.csv or sweep.json of theirs would be replaced).
+    if marker.is_none() && !dir.join("points").is_dir() {
+        let others = std::fs::read_dir(dir).map_or(0, |e| e.count());
+        if others > 0 {
+            return Err(OutputError::Foreign {
+                path: dir.to_path_buf(),
+                what: match others {
+                    1 => "it holds a file or folder swimfsi did not write".to_string(),
+                    n => format!("it holds {n} files or folders swimfsi did not write"),
+                },
+                command: "sweep",
+                advice: "give a new or empty directory, or an earlier sweep's",
+            });
+        }
     }
     let points = dir.join("points");
     std::fs::create_dir_all(&points).map_err(|source| OutputError::Io { path: points, source })?;
