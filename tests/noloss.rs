@@ -184,6 +184,23 @@ fn a_sweep_refuses_a_markerless_directory_of_the_users_files() {
     assert!(!out.join("points").exists() && !out.join("swimfsi.json").exists());
 }
 
+/// `--jobs` beyond the machine's cores runs as many as it has, and says so; the pool has no more threads
+/// than points (a two-point sweep at --jobs 10000 created thousands of threads before any point ran).
+#[test]
+fn a_sweep_s_jobs_are_bounded_by_the_cores_and_said() {
+    let d = scratch("jobs");
+    write(&d, "s.toml", &sweep_text("structure.damping", "[0.01, 0.02]", ""));
+    let o = swimfsi(&d, &["sweep", "s.toml", "--out", "s", "--jobs", "10000", "--quiet"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    assert!(
+        stderr(&o).contains(&format!("note: --jobs 10000: this machine runs {cores} at once")),
+        "{}",
+        stderr(&o)
+    );
+    assert_eq!(results_rows(&d.join("s")).len(), 2);
+}
+
 #[test]
 fn duplicate_and_snapped_sweep_values_run_once_with_one_row() {
     let d = scratch("duplicates");

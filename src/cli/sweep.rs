@@ -35,10 +35,17 @@ pub fn run(a: Args<'_>) -> anyhow::Result<()> {
         None => Sweep::from_file(file)?,
     };
     let shard = a.shard.map(parse_shard).transpose()?;
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let jobs = match a.jobs {
         Some(0) => bail!("--jobs 0: must be at least 1"),
+        Some(j) if j > cores => {
+            // Each point is a CPU-bound run: more at once than cores only share them, and thousands of threads
+            // exhaust the machine before any point runs.
+            eprintln!("note: --jobs {j}: this machine runs {cores} at once; {cores} parallel runs");
+            cores
+        }
         Some(j) => j,
-        None => std::thread::available_parallelism().map_or(1, |n| n.get()),
+        None => cores,
     };
     report_duplicates(&sweep);
     refuse_under_resolved_points(&sweep)?;

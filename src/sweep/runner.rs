@@ -213,8 +213,10 @@ fn run_points(sweep: &Sweep, options: &SweepOptions, extend: bool) -> Result<Vec
     let total = todo.len();
     let progress = options.progress.as_deref().unwrap_or(&());
     progress.start(points.len(), total);
+    // No more workers than points to run: a thread per job would be created whether it has a point or not.
+    let workers = options.jobs.max(1).min(total.max(1));
     let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(options.jobs.max(1))
+        .num_threads(workers)
         .build()
         .expect("thread pool");
     // Each worker takes the next point of the coarse-to-fine order, so points start in that order.
@@ -224,7 +226,7 @@ fn run_points(sweep: &Sweep, options: &SweepOptions, extend: bool) -> Result<Vec
         stop: options.stop.clone(),
     };
     pool.scope(|s| {
-        for _ in 0..options.jobs.max(1).min(total) {
+        for _ in 0..workers.min(total) {
             s.spawn(|_| {
                 while !control.stopped()
                     && let Some(p) = todo.get(next.fetch_add(1, Ordering::Relaxed))
