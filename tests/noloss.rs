@@ -426,6 +426,16 @@ fn messages_name_the_key_and_a_readable_value() {
     let e = stderr(&swimfsi(&d, &["check", "big.toml"]));
     assert!(e.contains("more than the 4194304 (4 MiB) a case file may have"), "{e}");
     assert!(started.elapsed().as_secs_f64() < 2.0);
+    // An endless stream (no size to check first) is read up to the limit only, then refused.
+    for stream in ["/dev/zero", "/dev/urandom"] {
+        let o = swimfsi(&d, &["check", stream]);
+        assert!(!o.status.success());
+        let e = stderr(&o);
+        assert!(
+            e.contains("more than the 4194304 bytes (4 MiB) a case file may have"),
+            "{stream}: {e}"
+        );
+    }
 }
 
 #[test]

@@ -149,15 +149,27 @@ impl Case {
 /// instead of being parsed into gigabytes first. The largest sweep (100,000 values) takes about 2 MB.
 pub const MAX_INPUT_BYTES: u64 = 4 << 20;
 
-/// Reads an input file (`what` names it in errors) of at most [`MAX_INPUT_BYTES`].
+/// Reads an input file (`what` names it in errors) of at most [`MAX_INPUT_BYTES`]: a regular file's size
+/// is checked before reading, and any other (a pipe, a device such as /dev/zero or /dev/urandom) is read
+/// only up to one byte past the limit, so no input makes the reader hang or fill the memory.
 pub fn read_input(path: &Path, what: &str) -> Result<String, std::io::Error> {
+    use std::io::Read;
     let len = std::fs::metadata(path)?.len();
     if len > MAX_INPUT_BYTES {
         return Err(std::io::Error::other(format!(
             "{len} bytes, more than the {MAX_INPUT_BYTES} (4 MiB) a {what} may have"
         )));
     }
-    std::fs::read_to_string(path)
+    let mut bytes = Vec::new();
+    std::fs::File::open(path)?
+        .take(MAX_INPUT_BYTES + 1)
+        .read_to_end(&mut bytes)?;
+    if bytes.len() as u64 > MAX_INPUT_BYTES {
+        return Err(std::io::Error::other(format!(
+            "more than the {MAX_INPUT_BYTES} bytes (4 MiB) a {what} may have (read up to that limit: not a regular file)"
+        )));
+    }
+    String::from_utf8(bytes).map_err(|e| std::io::Error::new(std::io::ErrorKind::InvalidData, e))
 }
 
 /// Largest number of time steps of a run (the wake and the delay buffer are preallocated for the run).
