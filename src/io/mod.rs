@@ -307,23 +307,27 @@ pub fn claim_unforced_dir(dir: &Path, command: &'static str, case: &str, owned: 
             });
         }
         None if owned => {}
-        None => {
-            let others = fs::read_dir(dir).map_or(0, |e| e.count());
-            if others > 0 {
-                return Err(OutputError::Foreign {
-                    path: dir.to_path_buf(),
-                    what: match others {
-                        1 => "it holds a file or folder swimfsi did not write".to_string(),
-                        n => format!("it holds {n} files or folders swimfsi did not write"),
-                    },
-                    command,
-                    advice: "give a new or empty directory",
-                });
-            }
-        }
+        None => refuse_if_not_empty(dir, command, "give a new or empty directory")?,
     }
     fs::create_dir_all(dir).map_err(io_err(dir))?;
     write_marker(dir, command, case)
+}
+
+/// Refuses the unmarked directory `dir` for `command` if it holds anything (all of it the user's: swimfsi
+/// writes its marker first), with `advice` on what to give instead; a missing or empty directory passes.
+pub fn refuse_if_not_empty(dir: &Path, command: &'static str, advice: &'static str) -> Result<(), OutputError> {
+    match fs::read_dir(dir).map_or(0, |e| e.count()) {
+        0 => Ok(()),
+        others => Err(OutputError::Foreign {
+            path: dir.to_path_buf(),
+            what: match others {
+                1 => "it holds a file or folder swimfsi did not write".to_string(),
+                n => format!("it holds {n} files or folders swimfsi did not write"),
+            },
+            command,
+            advice,
+        }),
+    }
 }
 
 /// The contract of a picture written to a file the user names (`animate --out FILE`, `--still FILE`): the

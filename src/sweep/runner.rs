@@ -300,18 +300,7 @@ fn claim_sweep_dir(dir: &Path, sweep: &Sweep) -> Result<(), OutputError> {
     // Without the marker only a sweep kept before there was one is taken over, and it has its points; any
     // other file there is the user's (a results.csv or sweep.json of theirs would be replaced).
     if marker.is_none() && !dir.join("points").is_dir() {
-        let others = std::fs::read_dir(dir).map_or(0, |e| e.count());
-        if others > 0 {
-            return Err(OutputError::Foreign {
-                path: dir.to_path_buf(),
-                what: match others {
-                    1 => "it holds a file or folder swimfsi did not write".to_string(),
-                    n => format!("it holds {n} files or folders swimfsi did not write"),
-                },
-                command: "sweep",
-                advice: "give a new or empty directory, or an earlier sweep's",
-            });
-        }
+        io::refuse_if_not_empty(dir, "sweep", "give a new or empty directory, or an earlier sweep's")?;
     }
     let points = dir.join("points");
     std::fs::create_dir_all(&points).map_err(|source| OutputError::Io { path: points, source })?;
