@@ -150,9 +150,10 @@ pub fn classify_end(v_par: &[f64], tail: &[f64], dt: f64, elapsed: f64, context:
     let (v, y) = (&v_par[n - 2 * w..n], &tail[n - 2 * w..n]);
     let previous = summarise_window(&v[..w], &y[..w], dt);
     let last = summarise_window(&v[w..], &y[w..], dt);
-    let both = summarise_window(v, y, dt);
+    // V-bar over both windows: their mean (no spectrum of the pair is needed).
+    let mean = v.iter().sum::<f64>() / v.len() as f64;
     let slope = trend(v, dt, last.frequency_hz);
-    report.trend_per_s = (both.mean_velocity != 0.0).then(|| slope / both.mean_velocity);
+    report.trend_per_s = (mean != 0.0).then(|| slope / mean);
     let drift = projected_drift(v, dt, last.frequency_hz, elapsed);
     report.projected_drift = drift.is_finite().then_some(drift);
     if report.state.is_terminal() {
